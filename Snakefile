@@ -1,0 +1,15 @@
+# lipphys: the whole experiment as one DAG. Rules live in workflow/rules/ by stage.
+from lipphys.config import validate_config
+
+configfile: "config.yaml"
+
+
+validate_config(config)
+
+
+include: "workflow/rules/model.smk"
+
+
+rule all:
+    input:
+        rules.mesh.output,

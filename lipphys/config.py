@@ -1,0 +1,67 @@
+"""Validation of ``config.yaml`` against its schema and across fields, before any job runs."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import jsonschema
+import numpy as np
+import yaml
+
+SCHEMA = Path(__file__).resolve().parent.parent / "workflow" / "schemas" / "config.schema.yaml"
+
+
+class ConfigError(ValueError):
+    """A config value that cannot work, with the key path and what is wrong."""
+
+
+def load_schema(path=SCHEMA):
+    with open(path) as fh:
+        return yaml.safe_load(fh)
+
+
+def validate_config(config, schema=None):
+    """Check ``config`` against the schema, then across fields.
+
+    Parameters
+    ----------
+    config : dict
+    schema : dict, optional
+        Defaults to ``workflow/schemas/config.schema.yaml``.
+
+    Raises
+    ------
+    ConfigError
+        Naming every offending key (``mesh.nu: 0.7 is greater than ...``).
+    """
+    schema = load_schema() if schema is None else schema
+    validator = jsonschema.Draft202012Validator(schema)
+    errors = sorted(validator.iter_errors(config), key=lambda e: list(e.absolute_path))
+    if errors:
+        lines = [f"{'.'.join(map(str, e.absolute_path)) or '<top>'}: {e.message}"
+                 for e in errors]
+        raise ConfigError("config.yaml is invalid:\n  " + "\n  ".join(lines))
+    problems = list(_cross_field_problems(config))
+    if problems:
+        raise ConfigError("config.yaml is inconsistent:\n  " + "\n  ".join(problems))
+    return config
+
+
+def _cross_field_problems(config):
+    mesh = config["mesh"]
+    if mesh["E_strip"] >= mesh["E_default"]:
+        yield (f"mesh.E_strip ({mesh['E_strip']}) must be below mesh.E_default "
+               f"({mesh['E_default']}): the strip is the low-stiffness part")
+
+
+def stage_rng(seed, stage):
+    """The numpy Generator of one stage, derived from the top-level seed.
+
+    Parameters
+    ----------
+    seed : int
+    stage : str
+        Stage name; each stage gets an independent stream.
+    """
+    key = int.from_bytes(stage.encode(), "little") % (2**63)
+    return np.random.default_rng([int(seed), key])
