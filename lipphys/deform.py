@@ -51,8 +51,9 @@ class StrainSolver:
         free = np.asarray(free, dtype=int)
         n_dof = K.shape[0]
         Kg = fem.ground(sp.csr_matrix(K), free)
-        # Symmetric-pattern ordering: K_g is SPD, so no pivoting is needed.
-        lu = spla.splu(Kg, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+        # K_g is SPD, so no pivoting is needed. COLAMD orders ~10x faster than minimum degree
+        # on A^T + A at 50k+ DOF for ~1.7x the fill (benchmarks/README.md).
+        lu = spla.splu(Kg, permc_spec="COLAMD", diag_pivot_thresh=0.0,
                        options={"SymmetricMode": True})
         pos = np.full(n_dof, -1)
         pos[free] = np.arange(len(free))

@@ -283,23 +283,59 @@ def to_polydata(nodes, faces, **point_data):
     return poly
 
 
-def subdivide(nodes, faces, levels=1):
-    """Midpoint subdivision (each triangle -> 4), for scale benchmarks.
+def refine(nodes, faces, n, fixed=()):
+    """Split every edge into ``n`` and every triangle into ``n**2`` (for scale benchmarks).
+
+    Parameters
+    ----------
+    nodes : (N, 3) ndarray
+    faces : (F, 3) ndarray of int
+    n : int
+        Edge subdivision factor (1 returns the mesh unchanged, renumbered).
+    fixed : (k,) array_like of int
+        Fixed nodes of the coarse mesh.
 
     Returns
     -------
     nodes : (N', 3) ndarray
-    faces : (F * 4**levels, 3) ndarray
+    faces : (F * n**2, 3) ndarray of int
+    vertex_map : (N,) ndarray of int
+        New id of every coarse node.
+    fixed : (k',) ndarray of int
+        Refined nodes that lie on edges or faces spanned only by coarse fixed nodes.
     """
     nodes, faces = np.asarray(nodes, float), np.asarray(faces)
-    for _ in range(levels):
-        edges = np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]])
-        edges.sort(axis=1)
-        uniq, inverse = np.unique(edges, axis=0, return_inverse=True)
-        mid = len(nodes) + inverse.reshape(3, -1).T  # (F, 3): mids of edges 01, 12, 20
-        nodes = np.concatenate([nodes, nodes[uniq].mean(axis=1)])
-        a, b, c = faces.T
-        m01, m12, m20 = mid.T
-        faces = np.concatenate([np.stack(t, 1) for t in
-                                ((a, m01, m20), (m01, b, m12), (m20, m12, c), (m01, m12, m20))])
-    return nodes, faces
+    # Barycentric lattice (i, j, k), i + j + k = n, and its small triangles.
+    ij = np.array([(i, j) for i in range(n + 1) for j in range(n + 1 - i)])
+    bary = np.column_stack([n - ij.sum(1), ij])
+    index = {tuple(p): q for q, p in enumerate(ij.tolist())}
+    small = []
+    for i in range(n):
+        for j in range(n - i):
+            small.append((index[i, j], index[i + 1, j], index[i, j + 1]))
+            if i + j < n - 1:
+                small.append((index[i + 1, j], index[i + 1, j + 1], index[i, j + 1]))
+    small = np.array(small)
+    # A lattice point is identified by which coarse vertices carry which weights, so points on
+    # shared edges and corners get one id whichever face made them.
+    verts = np.broadcast_to(faces[:, None, :], (len(faces), len(bary), 3))
+    weights = np.broadcast_to(bary[None], verts.shape)
+    ids = np.where(weights > 0, verts, -1)
+    order = np.argsort(ids, axis=2, kind="stable")
+    key = np.concatenate([np.take_along_axis(ids, order, 2),
+                          np.take_along_axis(weights, order, 2)], axis=2).reshape(-1, 6)
+    uniq, first, inverse = np.unique(key, axis=0, return_index=True, return_inverse=True)
+    inverse = inverse.ravel().reshape(len(faces), len(bary))
+    pos = (weights[..., None] * nodes[verts]).sum(axis=2).reshape(-1, 3) / n
+    new_nodes = pos[first]
+    new_faces = np.take_along_axis(inverse[:, None, :].repeat(len(small), 1),
+                                   np.broadcast_to(small[None], (len(faces),) + small.shape),
+                                   axis=2).reshape(-1, 3)
+    vertex_map = np.empty(len(nodes), dtype=int)
+    corner = (uniq[:, 5] == n)
+    vertex_map[uniq[corner, 2]] = np.flatnonzero(corner)
+    fixed_mask = np.zeros(len(nodes) + 1, dtype=bool)  # index -1 (unused weight) counts as fixed
+    fixed_mask[np.asarray(fixed, dtype=int)] = True
+    fixed_mask[-1] = True
+    new_fixed = np.flatnonzero(fixed_mask[uniq[:, :3]].all(axis=1))
+    return new_nodes, new_faces, vertex_map, new_fixed

@@ -73,12 +73,21 @@ def test_check_mesh_errors():
         mesh.check_mesh(nodes, np.array([[0, 1, 7]]))
 
 
-def test_subdivide_quadruples_faces(lip):
-    nodes, faces = mesh.subdivide(lip.nodes, lip.faces, 1)
-    assert faces.shape == (4 * 336, 3)
+@pytest.mark.parametrize("n", [1, 2, 3])
+def test_refine(lip, n):
+    nodes, faces, vmap, fixed = mesh.refine(lip.nodes, lip.faces, n, lip.fixed)
+    assert faces.shape == (336 * n * n, 3)
     mesh.check_mesh(nodes, faces)
-    # Area is preserved by midpoint subdivision of flat triangles.
-    def area(n, f):
-        p = n[f]
-        return 0.5 * np.linalg.norm(np.cross(p[:, 1] - p[:, 0], p[:, 2] - p[:, 0]), axis=1).sum()
+    np.testing.assert_allclose(nodes[vmap], lip.nodes)
+
+    def area(p, f):
+        t = p[f]
+        return 0.5 * np.linalg.norm(np.cross(t[:, 1] - t[:, 0], t[:, 2] - t[:, 0]), axis=1).sum()
+
+    # Flat sub-triangles tile each coarse triangle: area is preserved; no duplicate nodes.
     assert area(nodes, faces) == pytest.approx(area(lip.nodes, lip.faces), rel=1e-12)
+    edges = np.unique(np.sort(np.concatenate([lip.faces[:, [0, 1]], lip.faces[:, [1, 2]],
+                                              lip.faces[:, [2, 0]]]), axis=1), axis=0)
+    assert len(nodes) == 204 + len(edges) * (n - 1) + 336 * (n - 1) * (n - 2) // 2
+    # The fixed far edge of the strip: 3 coarse nodes, 2 edges split into n.
+    assert len(fixed) == 3 + 2 * (n - 1)
