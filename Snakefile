@@ -8,8 +8,10 @@ validate_config(config)
 
 
 include: "workflow/rules/model.smk"
+include: "workflow/rules/synth.smk"
 
 
 rule all:
     input:
         rules.mesh.output,
+        rules.render.output,

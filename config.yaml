@@ -6,8 +6,62 @@ mesh:
   height: 2.35        # model units, y extent of the lips
   depth: 1.2          # model units, front-to-back lip thickness at the centre
   opening: 0.14       # model units, half-height of the mouth opening at rest
-  strip_length: 3.85  # model units, how far the strip reaches back into the mouth
+  strip_length: 4.13  # model units, how far the strip reaches back into the mouth
   E_default: 1.0      # Young's modulus of ordinary faces (paper: 1.0)
   E_ridge: 2.0        # inside-ridge faces (paper: twice the default)
   E_strip: 0.05       # low-stiffness strip into the oral cavity
   nu: 0.01            # Poisson's ratio (paper: 0.01)
+
+speaker:
+  n_frames: 150            # frames in the clip (paper: 150)
+  fps: 30                  # Hz (paper: 30)
+  utterance: [rest, a, e, i, o, u, f, a, v, i, s, o, sh, e, th, u, m, a, f, i, w, o, s, e, v, u, th, a, sh, rest]
+  token_ms: 167            # mean token duration; smaller = faster lip motion between frames
+  coarticulation: 1.1      # gesture width / token half-duration (overlap of neighbours)
+  variation: 0.12          # relative token-to-token spread of targets and durations
+  scale_mm: [18.0, 16.5, 13.0]   # mm per model unit in x, y, z (mouth ~50 mm wide)
+  shape_amplitude_mm: 1.2  # size of the subject's smooth shape difference
+  jaw_pivot_mm: [0.0, 12.0, -75.0]  # a point on the jaw's rotation axis (head coords)
+  nose_mm: [0.0, 30.0, 20.0]        # nose mark (head coords)
+  head_rotation_deg: [3.0, 4.0, 2.0]  # amplitude of head pitch, yaw, roll
+  head_translation_mm: [5.0, 4.0, 6.0]  # amplitude of head translation x, y, z
+  occlusion:
+    teeth_marks: [14, 15]      # marks (0-based) the upper teeth hide during lower-lip tuck
+    teeth_threshold: 0.55      # lower_tuck above this hides them
+    tongue_marks: [12, 13]     # marks the tongue tip hides during 'th'
+    tongue_phonemes: [th]
+    tongue_threshold: 0.6      # gesture weight of those phonemes above this hides them
+
+rig:
+  image_size: [1280, 720]  # px (width, height)
+  focal_px: 2000.0         # px, square pixels, principal point at the image centre
+  look_at_mm: [0.0, 8.0, 0.0]
+  distance_mm: 450.0
+  azimuth_deg: 12.0        # camera toward +x
+  elevation_deg: 4.0
+  aim_offset_deg: 0.0
+  grazing_cos: 0.2         # a mark seen at a cosine below this counts as hidden (a sliver)
+  mirror:
+    point_mm: [-60.0, 0.0, 0.0]
+    normal_azimuth_deg: 0.0    # mirror normal from +x toward +z
+    centre_shift_mm: -125.0    # rectangle centre along the plane, + = toward the back
+    half_size_mm: [60.0, 70.0]
+
+render:
+  dot_diameter_mm: 2.2
+  occluder_radius_mm: 2.6
+  mirror_reflectance: 0.9
+  lights:                    # [position mm, intensity]
+    - [[300.0, 300.0, 500.0], 0.75]
+    - [[-400.0, 100.0, 400.0], 0.45]
+    - [[0.0, -200.0, 300.0], 0.2]
+  blur_sigma_px: 0.7
+  noise_sigma: 2.0           # 8-bit levels
+  video_quality: 95          # Motion-JPEG quality 1..100
+
+calibration:
+  inner_corners: [9, 6]    # checkerboard inner corners per row, per column (OpenCV patternSize)
+  square_mm: 6.0           # printed square size
+  n_poses: 20              # target poses (>= 15)
+  tilt_deg: 28.0           # max tilt of the target about its two in-plane axes
+  shift_mm: 12.0           # max shift of the target from the face position

@@ -20,7 +20,7 @@ def load_schema(path=SCHEMA):
         return yaml.safe_load(fh)
 
 
-def validate_config(config, schema=None):
+def validate_config(config, schema=None, check_rig=True):
     """Check ``config`` against the schema, then across fields.
 
     Parameters
@@ -28,6 +28,8 @@ def validate_config(config, schema=None):
     config : dict
     schema : dict, optional
         Defaults to ``workflow/schemas/config.schema.yaml``.
+    check_rig : bool
+        Also simulate the speaker and check that both views see every mark (~0.1 s).
 
     Raises
     ------
@@ -44,14 +46,43 @@ def validate_config(config, schema=None):
     problems = list(_cross_field_problems(config))
     if problems:
         raise ConfigError("config.yaml is inconsistent:\n  " + "\n  ".join(problems))
+    if check_rig:
+        try:
+            preflight_footage(config)
+        except ValueError as err:
+            raise ConfigError(f"config.yaml cannot be filmed: {err}") from err
     return config
 
 
+def preflight_footage(config):
+    """Simulate the speaker (fast, no rendering) and check that the rig can film every mark.
+
+    Raises
+    ------
+    ValueError
+        From ``lipphys.render.check_footage``.
+    """
+    from lipphys import mesh
+    from lipphys.render import filmed_performance
+
+    m = mesh.build_mesh(**{k: config["mesh"][k] for k in
+                           ("width", "height", "depth", "opening", "strip_length")})
+    filmed_performance(m.nodes, m.markers, config["speaker"], config["rig"], config["seed"])
+
+
 def _cross_field_problems(config):
+    from lipphys.speaker import PHONEMES
+
     mesh = config["mesh"]
     if mesh["E_strip"] >= mesh["E_default"]:
         yield (f"mesh.E_strip ({mesh['E_strip']}) must be below mesh.E_default "
                f"({mesh['E_default']}): the strip is the low-stiffness part")
+    sp = config["speaker"]
+    unknown = sorted({p for p in sp["utterance"] + sp["occlusion"]["tongue_phonemes"]
+                      if p not in PHONEMES})
+    if unknown:
+        yield (f"speaker.utterance / speaker.occlusion.tongue_phonemes: unknown phonemes "
+               f"{unknown}; known: {sorted(PHONEMES)}")
 
 
 def stage_rng(seed, stage):

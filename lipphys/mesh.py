@@ -7,7 +7,7 @@ nodes wide and four rows long runs from the inside of the upper lip back into th
 (12 nodes, 16 faces); its far row is fixed in 3D.
 
 Node ``k * N_ACROSS + j`` is ring column ``k`` (angle ``2 pi k / 32`` around the mouth, ``k = 0``
-the subject's right corner at +x, ``k = 8`` the top centre, ``k = 16`` the left corner,
+the corner at +x, ``k = 8`` the top centre, ``k = 16`` the corner at -x,
 ``k = 24`` the bottom centre) and row ``j`` across the lip. Strip node ``192 + 3 * r + c`` is
 row ``r`` (0 nearest the lip) and column ``c`` (0 at -x, 1 on the midline, 2 at +x).
 
@@ -38,22 +38,22 @@ RIDGE_ROW = 4
 #: The 16 lip marks as (ring column, row), in the project's fixed order (our figure 2).
 #: Marks are denser near the corners, where the lips bend most.
 MARKER_SITES = (
-    (0, 2),  # 1  right corner
-    (4, 1),  # 2  upper lip, right
+    (0, 2),  # 1  corner at +x
+    (6, 1),  # 2  upper lip, +x of centre
     (8, 1),  # 3  upper lip, centre
-    (12, 1),  # 4  upper lip, left
-    (16, 2),  # 5  left corner
-    (20, 1),  # 6  lower lip, left
+    (10, 1),  # 4  upper lip, -x of centre
+    (16, 2),  # 5  corner at -x
+    (22, 1),  # 6  lower lip, -x of centre
     (24, 1),  # 7  lower lip, centre
-    (28, 1),  # 8  lower lip, right
-    (2, 1),  # 9  upper lip near the right corner
-    (14, 1),  # 10 upper lip near the left corner
-    (18, 1),  # 11 lower lip near the left corner
-    (30, 1),  # 12 lower lip near the right corner
-    (5, 3),  # 13 upper lip inner front, right
-    (11, 3),  # 14 upper lip inner front, left
-    (21, 3),  # 15 lower lip inner front, left
-    (27, 3),  # 16 lower lip inner front, right
+    (26, 1),  # 8  lower lip, +x of centre
+    (2, 2),  # 9  upper lip near the +x corner
+    (14, 2),  # 10 upper lip near the -x corner
+    (18, 2),  # 11 lower lip near the -x corner
+    (30, 2),  # 12 lower lip near the +x corner
+    (5, 3),  # 13 upper lip inner front, +x side
+    (11, 3),  # 14 upper lip inner front, -x side
+    (21, 3),  # 15 lower lip inner front, -x side
+    (27, 3),  # 16 lower lip inner front, +x side
 )
 #: Positions (in MARKER_SITES order) of the paper's "first eight points": the outer contour.
 FIRST_EIGHT = np.arange(8)
@@ -119,7 +119,7 @@ def mirror_permutation():
 # Profile across the lip, as (outward offset in units of lip height, depth in units of lip
 # thickness), from the outer vermilion border to inside the mouth.
 _PROFILE_OUT = np.array([1.0, 0.72, 0.42, 0.14, 0.0, -0.08])
-_PROFILE_DEPTH = np.array([0.0, 0.55, 0.85, 0.75, 0.42, -0.05])
+_PROFILE_DEPTH = np.array([0.0, 0.42, 0.62, 0.55, 0.30, -0.10])
 
 
 def _lip_nodes(width, height, depth, opening):
@@ -128,14 +128,14 @@ def _lip_nodes(width, height, depth, opening):
     upper = s > 0
     # Lip height: full at the centre of each lip, small but non-zero at the corners.
     lip_h = np.where(upper, 0.46, 0.52) * height * (0.18 + 0.82 * np.abs(s) ** 1.3)
-    lip_d = depth * (0.30 + 0.70 * np.abs(s))
+    lip_d = depth * (0.12 + 0.88 * np.abs(s) ** 1.5)
     half_w = 0.5 * width - 0.2 * lip_h[0]
     curve = np.stack([half_w * c, opening * s * np.where(upper, 1.0, 1.2)], axis=1)
     normal = np.stack([c / half_w, s / opening * 0.35], axis=1)
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     xy = curve[:, None, :] + normal[:, None, :] * (lip_h[:, None] * _PROFILE_OUT)[:, :, None]
     # The lips bulge forward at the centre and recede toward the corners.
-    z = lip_d[:, None] * _PROFILE_DEPTH[None, :] - 0.35 * depth * c[:, None] ** 2
+    z = lip_d[:, None] * _PROFILE_DEPTH[None, :] - 0.2 * depth * c[:, None] ** 2
     return np.concatenate([xy, z[:, :, None]], axis=2).reshape(-1, 3)
 
 
@@ -154,7 +154,7 @@ def _quad_faces(a, b, c, d):
     return np.concatenate([np.stack([a, b, c], -1), np.stack([a, c, d], -1)])
 
 
-def build_mesh(width=2.8, height=2.35, depth=1.2, opening=0.14, strip_length=3.85):
+def build_mesh(width=2.8, height=2.35, depth=1.2, opening=0.14, strip_length=4.13):
     """Build the paper's initial lip mesh.
 
     Parameters

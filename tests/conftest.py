@@ -40,3 +40,33 @@ def solver(K, free):
 @pytest.fixture()
 def rng():
     return np.random.default_rng(12345)
+
+
+REPO = __import__("pathlib").Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="session")
+def pipeline(tmp_path_factory):
+    """The whole DAG, run once per test session in a scratch directory with the repo's config.
+
+    Set ``LIPPHYS_RESULTS_DIR`` to a directory holding an existing ``results/`` (for example
+    the repo itself after ``make``) to test that run instead.
+    """
+    import os
+    import shutil
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    existing = os.environ.get("LIPPHYS_RESULTS_DIR")
+    if existing:
+        return Path(existing)
+    work = tmp_path_factory.mktemp("pipeline")
+    shutil.copy(REPO / "config.yaml", work / "config.yaml")
+    snakemake = Path(sys.executable).with_name("snakemake")
+    cmd = [str(snakemake), "--snakefile", str(REPO / "Snakefile"), "--directory", str(work),
+           "--cores", str(os.cpu_count() or 1), "--quiet"]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    if res.returncode != 0:
+        pytest.fail(f"pipeline failed:\n{res.stdout[-4000:]}\n{res.stderr[-4000:]}")
+    return work

@@ -1,0 +1,325 @@
+"""The synthetic speaker: subject-specific lips on a rigid head, and speech-like motion.
+
+This is the ground truth the paper never had (DESIGN.md section 6). The articulatory model is
+deliberately *not* built from the FEM model and is nonlinear in its parameters: it bends,
+scales and rotates the subject's lips in head coordinates (millimetres, x to the subject's
+left, y up, z out of the face, origin at the centre of the mouth).
+
+Articulatory parameters, in ``ARTICULATORS`` order, each about 0..1 (jaw in degrees):
+
+- ``jaw``: lower-lip rotation about an axis behind and above the mouth [deg];
+- ``spread``: lips drawn sideways and back at the corners (i, e, s);
+- ``round``: lips narrowed and protruded (o, u, sh, w);
+- ``upper_raise``: upper lip lifted (f, v, sh show the teeth);
+- ``lower_tuck``: lower lip pulled up and in under the upper teeth (f, v);
+- ``compress``: lips pressed together and thinned (m, b, p).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lipphys import mesh
+
+ARTICULATORS = ("jaw", "spread", "round", "upper_raise", "lower_tuck", "compress")
+
+#: Articulatory targets of each phoneme (the speaker's "visemes"), ARTICULATORS order.
+PHONEMES = {
+    "rest": (1.0, 0.0, 0.0, 0.0, 0.0, 0.1),
+    "a": (10.0, 0.25, 0.0, 0.25, 0.0, 0.0),
+    "e": (6.0, 0.55, 0.0, 0.15, 0.0, 0.0),
+    "i": (3.0, 1.0, 0.0, 0.1, 0.0, 0.0),
+    "o": (7.0, 0.0, 0.75, 0.1, 0.0, 0.0),
+    "u": (3.5, 0.0, 1.0, 0.0, 0.0, 0.0),
+    "f": (3.0, 0.1, 0.0, 0.45, 1.0, 0.0),
+    "v": (3.5, 0.1, 0.0, 0.4, 0.9, 0.0),
+    "s": (2.5, 0.6, 0.0, 0.2, 0.0, 0.0),
+    "sh": (4.0, 0.0, 0.65, 0.5, 0.0, 0.0),
+    "th": (5.0, 0.3, 0.0, 0.3, 0.0, 0.0),
+    "m": (0.5, 0.0, 0.0, 0.0, 0.0, 1.0),
+    "w": (3.0, 0.0, 0.9, 0.0, 0.0, 0.0),
+}
+
+
+def check_utterance(utterance):
+    """Raise ``ValueError`` naming any phoneme the articulatory model does not know."""
+    unknown = [p for p in utterance if p not in PHONEMES]
+    if unknown:
+        raise ValueError(f"unknown phonemes {unknown} in speaker.utterance; "
+                         f"known: {sorted(PHONEMES)}")
+
+
+def subject_lips(model_nodes, scale_mm, shape_amplitude_mm, rng):
+    """The subject's rest lips in head coordinates (mm).
+
+    The generic lip surface with a per-axis scale and a smooth, subject-specific shape
+    difference (a random low-order polynomial field that keeps the lips mirror-symmetric only
+    approximately, like a real face).
+
+    Parameters
+    ----------
+    model_nodes : (N, 3) ndarray
+        The generic mesh in model units.
+    scale_mm : (3,) array_like
+        Millimetres per model unit in x, y, z.
+    shape_amplitude_mm : float
+        Size of the smooth shape difference.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    (N, 3) ndarray
+    """
+    p = np.asarray(model_nodes, dtype=float) * np.asarray(scale_mm, dtype=float)
+    half = np.ptp(p, axis=0) / 2 + 1e-9
+    q = p / half
+    # Quadratic polynomial field per axis: 10 monomials of (x, y, z).
+    x, y, z = q.T
+    basis = np.stack([x, y, z, x * x, y * y, z * z, x * y, y * z, x * z, x * y * y], axis=1)
+    coef = rng.normal(scale=shape_amplitude_mm / 3, size=(basis.shape[1], 3))
+    # Leave the fixed far strip region smooth too: the field is global and low order.
+    return p + basis @ coef
+
+
+def _smoothstep(x):
+    x = np.clip(x, 0.0, 1.0)
+    return x * x * (3 - 2 * x)
+
+
+def articulate(rest, params, lower_weight, front_weight, jaw_pivot):
+    """Apply the articulatory model to the rest lips (nonlinear in ``params``).
+
+    Parameters
+    ----------
+    rest : (N, 3) ndarray
+        Rest lips in head coordinates (mm).
+    params : (T, 6) ndarray
+        Articulatory parameters per frame, ``ARTICULATORS`` order.
+    lower_weight : (N,) ndarray
+        0 on the upper lip, 1 on the lower lip, smooth in between (the corners).
+    front_weight : (N,) ndarray
+        1 on the visible front of the lips, 0 deep inside the mouth.
+    jaw_pivot : (3,) ndarray
+        A point on the jaw's rotation axis (parallel to x), behind the mouth.
+
+    Returns
+    -------
+    (T, N, 3) ndarray
+    """
+    params = np.atleast_2d(np.asarray(params, dtype=float))
+    jaw, spread, rnd, raise_, tuck, comp = (params[:, i, None] for i in range(6))
+    x, y, z = (np.broadcast_to(rest[:, i], (len(params), len(rest))).copy() for i in range(3))
+    up = 1.0 - lower_weight
+    half_w = np.abs(rest[:, 0]).max()
+    xn = rest[:, 0] / half_w  # -1..1 across the mouth
+    centre = 1.0 - xn**2  # 1 at the midline, 0 at the corners
+
+    # Compression: lips pressed toward the mouth line and thinned, bulging slightly forward.
+    y = y * (1.0 - 0.35 * comp * front_weight) - 0.6 * comp * np.sign(y) * centre
+    z = z + 1.5 * comp * centre * front_weight
+
+    # Spreading: corners drawn out and back; the lips thin and flatten against the teeth.
+    sx = 1.0 + 0.22 * spread * (1.0 - 0.3 * spread)
+    x = x * sx
+    z = z - 5.0 * spread * xn**2 - 1.5 * spread * centre * front_weight
+    y = y * (1.0 - 0.12 * spread)
+
+    # Rounding with protrusion: narrow (exponentially) and push forward, most at the centre.
+    x = x * np.exp(-0.38 * rnd)
+    z = z + (9.0 * rnd - 1.5 * rnd**2) * (0.35 + 0.65 * centre) * front_weight
+    y = y * (1.0 + 0.25 * rnd * centre)
+
+    # Upper-lip raise: the upper lip lifts and everts a little.
+    y = y + 3.5 * raise_ * up * (0.3 + 0.7 * centre)
+    z = z + 1.2 * raise_ * up * centre * front_weight
+
+    # Lower-lip tuck (labiodentals): the lower lip rolls up and in toward the upper teeth.
+    lift = tuck * lower_weight * (0.4 + 0.6 * centre)
+    y = y + 5.0 * lift
+    z = z - 4.0 * lift * front_weight
+
+    # Jaw: the lower lip rotates about an axis parallel to x behind the mouth.
+    ang = np.radians(jaw) * lower_weight
+    dy, dz = y - jaw_pivot[1], z - jaw_pivot[2]
+    c, s = np.cos(ang), np.sin(ang)
+    # Positive angle opens the mouth: points in front of the pivot swing down and back.
+    y, z = jaw_pivot[1] + c * dy - s * dz, jaw_pivot[2] + s * dy + c * dz
+    return np.stack([x, y, z], axis=-1)
+
+
+def lip_weights(model_nodes, rest):
+    """Upper/lower and front/inside weights of every node, from the mesh structure.
+
+    Returns
+    -------
+    lower_weight, front_weight : (N,) ndarray
+    """
+    n = len(model_nodes)
+    y = rest[:, 1]
+    ring = np.arange(n) < mesh.N_LIP_NODES
+    # Lower lip: smooth in y around the mouth line; the strip hangs from the upper lip.
+    lower = np.where(ring, 1.0 - _smoothstep((y + 2.0) / 4.0), 0.0)
+    row = np.where(ring, np.arange(n) % mesh.N_ACROSS, mesh.N_ACROSS)
+    front = np.clip(1.0 - (row - 3) / 3.0, 0.0, 1.0)
+    return lower, front
+
+
+def utterance_schedule(utterance, n_frames, fps, token_ms, jitter, rng):
+    """Token centre times and per-token targets with token-to-token variation.
+
+    Parameters
+    ----------
+    utterance : sequence of str
+    n_frames : int
+    fps : float
+    token_ms : float
+        Mean token duration; the tokens are spread evenly over the clip, with jitter.
+    jitter : float
+        Relative spread of the per-token targets and durations.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    centres : (P,) ndarray
+        Token centre times [s].
+    widths : (P,) ndarray
+        Token half-durations [s].
+    targets : (P, 6) ndarray
+    """
+    check_utterance(utterance)
+    dur = np.full(len(utterance), token_ms / 1000.0)
+    dur *= np.exp(rng.normal(scale=jitter, size=len(dur)))
+    dur *= (n_frames / fps) / dur.sum()
+    centres = np.cumsum(dur) - dur / 2
+    base = np.array([PHONEMES[p] for p in utterance])
+    scale = np.exp(rng.normal(scale=jitter, size=base.shape))
+    targets = base * scale
+    return centres, dur / 2, targets
+
+
+def articulation_track(centres, widths, targets, times, overlap):
+    """Coarticulated parameter trajectories: overlapping Gaussian gestures, normalized.
+
+    Parameters
+    ----------
+    centres, widths : (P,) ndarray
+    targets : (P, 6) ndarray
+    times : (T,) ndarray
+        Frame times [s].
+    overlap : float
+        Gesture width in units of the token half-duration (larger = more coarticulation).
+
+    Returns
+    -------
+    params : (T, 6) ndarray
+    weights : (T, P) ndarray
+        Each token's share of the articulation at each frame (rows sum to 1).
+    """
+    w = np.exp(-0.5 * ((times[:, None] - centres[None]) / (overlap * widths[None])) ** 4)
+    w /= w.sum(axis=1, keepdims=True) + 1e-300
+    return w @ targets, w
+
+
+def head_motion(times, rot_deg, trans_mm, rng):
+    """Smooth rigid head motion: a few sinusoids per axis with random phases.
+
+    Returns
+    -------
+    R : (T, 3, 3) ndarray
+    t : (T, 3) ndarray
+    """
+    freqs = np.array([0.23, 0.41, 0.67])  # Hz: slow nods and turns
+    ph = rng.uniform(0, 2 * np.pi, size=(2, 3, len(freqs)))
+    amp = rng.uniform(0.5, 1.0, size=(2, 3, len(freqs)))
+    waves = np.sin(2 * np.pi * freqs * times[:, None, None, None] + ph) * amp
+    waves = waves.sum(-1) / amp.sum(-1)  # (T, 2, 3) in -1..1
+    angles = np.radians(rot_deg) * waves[:, 0]
+    t = trans_mm * waves[:, 1]
+    return euler_to_matrix(angles), t
+
+
+def euler_to_matrix(angles):
+    """Rotation matrices R = Rz Ry Rx from (T, 3) angles [rad]."""
+    a = np.atleast_2d(angles)
+    cx, cy, cz = np.cos(a).T
+    sx, sy, sz = np.sin(a).T
+    one, zero = np.ones_like(cx), np.zeros_like(cx)
+    Rx = np.stack([one, zero, zero, zero, cx, -sx, zero, sx, cx], -1).reshape(-1, 3, 3)
+    Ry = np.stack([cy, zero, sy, zero, one, zero, -sy, zero, cy], -1).reshape(-1, 3, 3)
+    Rz = np.stack([cz, -sz, zero, sz, cz, zero, zero, zero, one], -1).reshape(-1, 3, 3)
+    return Rz @ Ry @ Rx
+
+
+def simulate(model_nodes, marker_nodes, cfg, rng):
+    """The whole synthetic performance.
+
+    Parameters
+    ----------
+    model_nodes : (N, 3) ndarray
+        Generic mesh (model units).
+    marker_nodes : (16,) ndarray of int
+    cfg : dict
+        The ``speaker`` section of the config.
+    rng : numpy.random.Generator
+
+    Returns
+    -------
+    dict
+        ``nodes (T, N, 3)`` world mm, ``markers (T, 16, 3)``, ``nose (T, 3)``,
+        ``head_R (T, 3, 3)``, ``head_t (T, 3)``, ``articulation (T, 6)``, ``times (T,)``,
+        ``occluded (T, 17, 2)`` (marks hidden by teeth or tongue, per view),
+        ``rest_head (N, 3)`` (rest lips in head coordinates), ``token_centres``.
+    """
+    check_utterance(cfg["utterance"])
+    n_frames, fps = int(cfg["n_frames"]), float(cfg["fps"])
+    if fps <= 0:
+        raise ValueError(f"speaker.fps must be positive, got {fps}")
+    rest = subject_lips(model_nodes, cfg["scale_mm"], cfg["shape_amplitude_mm"], rng)
+    rest -= rest[:mesh.N_LIP_NODES].mean(axis=0) * np.array([1, 1, 0])
+    lower, front = lip_weights(model_nodes, rest)
+    times = np.arange(n_frames) / fps
+    centres, widths, targets = utterance_schedule(cfg["utterance"], n_frames, fps,
+                                                  cfg["token_ms"], cfg["variation"], rng)
+    params, weights = articulation_track(centres, widths, targets, times, cfg["coarticulation"])
+    head_lips = articulate(rest, params, lower, front, np.asarray(cfg["jaw_pivot_mm"], float))
+    R, t = head_motion(times, cfg["head_rotation_deg"], cfg["head_translation_mm"], rng)
+    nose_head = np.asarray(cfg["nose_mm"], dtype=float)
+    world = np.einsum("tij,tnj->tni", R, head_lips) + t[:, None, :]
+    nose = np.einsum("tij,j->ti", R, nose_head) + t
+    occluded = occlusions(cfg["utterance"], params, weights, cfg["occlusion"])
+    return {
+        "nodes": world, "markers": world[:, marker_nodes], "nose": nose, "occluded": occluded,
+        "head_R": R, "head_t": t, "articulation": params, "times": times,
+        "rest_head": rest, "head_nodes": head_lips, "nose_head": nose_head,
+        "token_centres": centres,
+    }
+
+
+def occlusions(utterance, params, weights, cfg):
+    """Which marks the teeth or the tongue hide, per frame and view.
+
+    The upper teeth cover the lower-lip inner marks while the lower lip is tucked under them
+    (f, v); the tongue tip covers the upper inner marks during its phonemes (th). Both sit in
+    front of the marks, so they hide them in both views.
+
+    Parameters
+    ----------
+    utterance : sequence of str
+    params : (T, 6) ndarray
+    weights : (T, P) ndarray
+        Token weights from ``articulation_track``.
+    cfg : dict
+        The ``speaker.occlusion`` section of the config.
+
+    Returns
+    -------
+    (T, 17, 2) bool ndarray
+    """
+    T = len(params)
+    occ = np.zeros((T, 17, 2), dtype=bool)
+    tuck = params[:, ARTICULATORS.index("lower_tuck")]
+    occ[np.ix_(tuck > cfg["teeth_threshold"], cfg["teeth_marks"])] = True
+    tongue_tokens = np.isin(np.asarray(utterance), cfg["tongue_phonemes"])
+    tongue = weights[:, tongue_tokens].sum(axis=1)
+    occ[np.ix_(tongue > cfg["tongue_threshold"], cfg["tongue_marks"])] = True
+    return occ

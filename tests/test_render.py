@@ -1,0 +1,138 @@
+import copy
+
+import cv2
+import numpy as np
+import pytest
+
+from lipphys import render, scene, speaker
+from lipphys.config import ConfigError, stage_rng, validate_config
+
+
+@pytest.fixture(scope="module")
+def setup(config, lip):
+    truth = speaker.simulate(lip.nodes, lip.markers, config["speaker"],
+                             stage_rng(config["seed"], "speaker"))
+    cam, mirror = scene.build_rig(config["rig"])
+    return truth, cam, mirror
+
+
+def dark_blob_centroids(image, threshold=110):
+    """Centres of dark bluish ink blobs (intensity-weighted), (K, 2).
+
+    The ink is blue-black; the mouth cavity, equally dark, is red-black.
+    """
+    img = image.astype(float)
+    gray = img.mean(axis=2)
+    mask = ((gray < threshold) & (img[..., 2] > img[..., 0])).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    out = []
+    for k in range(1, n):
+        if stats[k, cv2.CC_STAT_AREA] < 3 or stats[k, cv2.CC_STAT_AREA] > 400:
+            continue
+        x0, y0, w, h = stats[k, :4]
+        ys = slice(max(y0 - 2, 0), y0 + h + 2)
+        xs = slice(max(x0 - 2, 0), x0 + w + 2)
+        win = gray[ys, xs]
+        wgt = np.clip(threshold + 40 - win, 0, None) * (labels[ys, xs] == k)
+        yy, xx = np.mgrid[ys, xs][:, :win.shape[0], :win.shape[1]]
+        out.append([(wgt * xx).sum() / wgt.sum(), (wgt * yy).sum() / wgt.sum()])
+    return np.array(out)
+
+
+def expected_pixels(truth, cam, mirror, f):
+    pts = np.concatenate([truth["markers"][f], truth["nose"][f][None]])
+    direct, _ = cam.project(pts)
+    seen, _ = cam.project(mirror.reflect(pts))
+    return direct, seen
+
+
+@pytest.mark.parametrize("frame", [0, 37, 75, 112])
+def test_rendered_dots_at_projected_marks(config, lip, setup, frame):
+    truth, cam, mirror = setup
+    cfg = dict(config["render"], blur_sigma_px=0.0, noise_sigma=0.0)
+    img = next(render.render_footage(truth, cam, mirror, cfg, lip.markers, 1, [frame]))
+    blobs = dark_blob_centroids(img)
+    for view, uv in enumerate(expected_pixels(truth, cam, mirror, frame)):
+        for m in range(17):
+            if truth["occluded"][frame, m, view]:
+                continue
+            d = np.linalg.norm(blobs - uv[m], axis=1)
+            assert d.min() < 0.5, f"frame {frame} view {view} mark {m}: {d.min():.2f} px off"
+
+
+def test_occluded_marks_are_hidden(config, lip, setup):
+    truth, cam, mirror = setup
+    frame = int(np.flatnonzero(truth["occluded"][:, :16, 0].any(axis=1))[0])
+    cfg = dict(config["render"], blur_sigma_px=0.0, noise_sigma=0.0)
+    img = next(render.render_footage(truth, cam, mirror, cfg, lip.markers, 1, [frame]))
+    blobs = dark_blob_centroids(img)
+    for view, uv in enumerate(expected_pixels(truth, cam, mirror, frame)):
+        for m in np.flatnonzero(truth["occluded"][frame, :, view]):
+            assert np.linalg.norm(blobs - uv[m], axis=1).min() > 2.0
+
+
+def test_frames_deterministic_and_noise_seeded(config, lip, setup):
+    truth, cam, mirror = setup
+    a = list(render.render_footage(truth, cam, mirror, config["render"], lip.markers, 1, [3, 4]))
+    b = list(render.render_footage(truth, cam, mirror, config["render"], lip.markers, 1, [3, 4]))
+    c = list(render.render_footage(truth, cam, mirror, config["render"], lip.markers, 2, [3]))
+    assert all(np.array_equal(x, y) for x, y in zip(a, b, strict=True))
+    assert not np.array_equal(a[0], c[0])
+    assert a[0].dtype == np.uint8 and a[0].shape == (720, 1280, 3)
+
+
+def test_video_roundtrip_opens_in_opencv(tmp_path, rng):
+    frames = [rng.integers(0, 255, (64, 96, 3), dtype=np.uint8) for _ in range(5)]
+    path = tmp_path / "v.avi"
+    assert render.write_video(path, frames, 30, 95) == 5
+    cap = cv2.VideoCapture(str(path))
+    assert cap.isOpened() and int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 5
+    ok, first = cap.read()
+    assert ok and first.shape == (64, 96, 3)
+
+
+def test_calibration_board_seen_in_both_views(config, setup):
+    _, cam, mirror = setup
+    c = config["calibration"]
+    board = render.checkerboard(c["inner_corners"], c["square_mm"])
+    poses = scene.board_poses(cam, mirror, board[0], 3, c["tilt_deg"], c["shift_mm"],
+                              config["rig"]["look_at_mm"], np.random.default_rng(0))
+    cfg = dict(config["render"], blur_sigma_px=0.0, noise_sigma=0.0)
+    images = render.render_calibration(cam, mirror, poses, board, cfg, 1)
+    W = cam.size[0]
+    split = int(np.ceil(scene.mirror_polygon(cam, mirror)[:, 0].max()))
+    for T, img in zip(poses, images, strict=True):
+        corners = board[3] @ T[:3, :3].T + T[:3, 3]
+        gray = cv2.cvtColor(img, cv2.COLOR_RGB2GRAY)
+        direct_half = gray.copy()
+        direct_half[:, :split] = 128
+        found_d, pts_d = cv2.findChessboardCornersSB(direct_half, tuple(c["inner_corners"]))
+        assert found_d
+        # The mirror half, flipped, shows the board unmirrored.
+        mirror_half = gray.copy()
+        mirror_half[:, split:] = 128
+        flipped = np.ascontiguousarray(mirror_half[:, ::-1])
+        found_m, pts_m = cv2.findChessboardCornersSB(flipped, tuple(c["inner_corners"]))
+        assert found_m
+        direct, _ = cam.project(corners)
+        mirrored, _ = cam.project(mirror.reflect(corners))
+        for pts, ref in ((pts_d.reshape(-1, 2), direct),
+                         (scene.flip_u(pts_m.reshape(-1, 2), W), mirrored)):
+            # Corner order may be reversed; compare as sets.
+            d = np.linalg.norm(pts[:, None] - ref[None], axis=2).min(axis=0)
+            assert np.median(d) < 0.3
+
+
+def test_mirror_that_cannot_see_the_face_is_rejected(config):
+    bad = copy.deepcopy(config)
+    bad["rig"]["mirror"]["half_size_mm"] = [6.0, 6.0]  # a hand mirror: too small to show the lips
+    with pytest.raises(ConfigError, match="mirror view cannot see"):
+        validate_config(bad)
+
+
+def test_mark_hidden_for_whole_clip_is_rejected(setup, lip):
+    truth, cam, mirror = setup
+    t = dict(truth, occluded=truth["occluded"].copy())
+    t["occluded"][:, 5, 1] = True
+    with pytest.raises(ValueError, match=r"marks \[5\] are hidden in the mirror view in every"):
+        render.check_footage(t, cam, mirror, lip.markers)

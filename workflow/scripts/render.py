@@ -1,0 +1,12 @@
+"""Rule render: the two-view footage, its contact sheet, the calibration images, scene.json."""
+
+from lipphys.io import load_npz, setup_log
+from lipphys.model import load_model
+from lipphys.render import film
+
+smk = snakemake  # noqa: F821
+log = setup_log(smk.log[0])
+film(load_npz(smk.input.truth), load_model(smk.input.mesh)["markers"], smk.params.rig,
+     smk.params.render, smk.params.calibration, smk.params.fps, smk.params.seed,
+     video=smk.output.video, sheet=smk.output.sheet, calibration_dir=smk.output.calibration,
+     scene_json=smk.output.scene, workers=smk.threads)
