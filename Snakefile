@@ -9,9 +9,11 @@ validate_config(config)
 
 include: "workflow/rules/model.smk"
 include: "workflow/rules/synth.smk"
+include: "workflow/rules/observe.smk"
 
 
 rule all:
     input:
         rules.mesh.output,
         rules.render.output,
+        rules.diagnostics.output,

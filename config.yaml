@@ -37,13 +37,13 @@ rig:
   focal_px: 2000.0         # px, square pixels, principal point at the image centre
   look_at_mm: [0.0, 8.0, 0.0]
   distance_mm: 450.0
-  azimuth_deg: 12.0        # camera toward +x
+  azimuth_deg: 18.0        # camera toward +x
   elevation_deg: 4.0
   aim_offset_deg: 0.0
   grazing_cos: 0.2         # a mark seen at a cosine below this counts as hidden (a sliver)
   mirror:
     point_mm: [-60.0, 0.0, 0.0]
-    normal_azimuth_deg: 0.0    # mirror normal from +x toward +z
+    normal_azimuth_deg: -5.0   # mirror normal from +x toward +z
     centre_shift_mm: -125.0    # rectangle centre along the plane, + = toward the back
     half_size_mm: [60.0, 70.0]
 
@@ -65,3 +65,21 @@ calibration:
   n_poses: 20              # target poses (>= 15)
   tilt_deg: 28.0           # max tilt of the target about its two in-plane axes
   shift_mm: 12.0           # max shift of the target from the face position
+
+observe:
+  split_column: 640          # px; columns left of it hold the mirror view (the rig's layout)
+  corrections: ""            # CSV of hand corrections frame,view,point,u,v ("" = none)
+  track:
+    template_radius: 7       # px, half-size of the correlation template
+    search_radius: 6         # px, search half-size around the flow prediction
+    reacquire_radius: 12     # px, search half-size for a mark that was lost
+    flow_window: 31          # px, Lucas-Kanade window for the motion prediction
+    min_score: 0.6           # normalized correlation below this = lost
+    max_jump_px: 6           # px from the prediction beyond which a match is implausible
+    dot_contrast: 25         # grey levels an ink dot is darker than its surroundings
+  triangulate:
+    min_angle_deg: 2.0       # rays closer to parallel than this are flagged
+    max_gap_mm: 1.5          # rays passing farther apart = the views disagree: dropped
+  normalize:
+    up: [0.0, -1.0, 0.0]     # global up in the direct camera's frame (image rows run down)
+    reference_frame: 0       # frame the model is fitted to (paper: the first)

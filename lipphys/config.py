@@ -83,6 +83,16 @@ def _cross_field_problems(config):
     if unknown:
         yield (f"speaker.utterance / speaker.occlusion.tongue_phonemes: unknown phonemes "
                f"{unknown}; known: {sorted(PHONEMES)}")
+    width = config["rig"]["image_size"][0]
+    if not 0 < config["observe"]["split_column"] < width:
+        yield (f"observe.split_column ({config['observe']['split_column']}) must lie inside "
+               f"the frame width ({width})")
+    if config["observe"]["normalize"]["reference_frame"] >= sp["n_frames"]:
+        yield (f"observe.normalize.reference_frame "
+               f"({config['observe']['normalize']['reference_frame']}) must be below "
+               f"speaker.n_frames ({sp['n_frames']})")
+    if config["observe"]["track"]["flow_window"] % 2 == 0:
+        yield "observe.track.flow_window must be odd"
 
 
 def stage_rng(seed, stage):

@@ -2,7 +2,7 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 description: Parameters of the lipphys experiment. Every key is required.
 type: object
 additionalProperties: false
-required: [seed, mesh, speaker, rig, render, calibration]
+required: [seed, mesh, speaker, rig, render, calibration, observe]
 properties:
   seed:
     description: Top-level seed; every stage derives its own numpy Generator stream from it.
@@ -165,3 +165,42 @@ properties:
       n_poses: {description: "target poses [count, >= 15]", type: integer, minimum: 15, maximum: 200}
       tilt_deg: {description: "max tilt about the in-plane axes [deg]", type: number, minimum: 0, maximum: 60}
       shift_mm: {description: "max shift from the face position [mm]", type: number, minimum: 0, maximum: 200}
+  observe:
+    description: What the paper's authors did to their footage (blind to ground truth).
+    type: object
+    additionalProperties: false
+    required: [split_column, corrections, track, triangulate, normalize]
+    properties:
+      split_column: {description: "first column of the direct view [px]", type: integer, minimum: 1}
+      corrections: {description: "CSV of hand corrections frame,view,point,u,v (raw frame px); empty = none", type: string}
+      track:
+        type: object
+        additionalProperties: false
+        required: [template_radius, search_radius, reacquire_radius, flow_window, min_score, max_jump_px, dot_contrast]
+        properties:
+          template_radius: {description: "template half-size [px]", type: integer, minimum: 2, maximum: 50}
+          search_radius: {description: "search half-size around the prediction [px]", type: number, minimum: 1, maximum: 200}
+          reacquire_radius: {description: "search half-size for a lost mark [px]", type: number, minimum: 1, maximum: 300}
+          flow_window: {description: "Lucas-Kanade window [px, odd]", type: integer, minimum: 5, maximum: 101}
+          min_score: {description: "normalized-correlation acceptance [-1..1]", type: number, minimum: -1, maximum: 1}
+          max_jump_px: {description: "largest plausible distance from the prediction [px]", type: number, exclusiveMinimum: 0}
+          dot_contrast: {description: "ink darker than surroundings by [grey levels]", type: number, exclusiveMinimum: 0, maximum: 255}
+      triangulate:
+        type: object
+        additionalProperties: false
+        required: [min_angle_deg, max_gap_mm]
+        properties:
+          min_angle_deg: {description: "rays closer to parallel are flagged [deg]", type: number, minimum: 0, maximum: 90}
+          max_gap_mm: {description: "largest accepted gap between the rays [mm]", type: number, exclusiveMinimum: 0}
+      normalize:
+        type: object
+        additionalProperties: false
+        required: [up, reference_frame]
+        properties:
+          up:
+            description: "global up in the direct camera's frame [unit vector]"
+            type: array
+            items: {type: number}
+            minItems: 3
+            maxItems: 3
+          reference_frame: {description: "frame the model is fitted to [index]", type: integer, minimum: 0}

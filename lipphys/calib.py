@@ -1,0 +1,356 @@
+"""Calibration of the real camera and its mirror image from a planar target (paper section 3).
+
+Both views of a mirror rig come from one physical camera. The mirror half of a frame is the
+real camera's image of the *reflected* target, and a reflected planar target is an ordinary
+target with its x coordinates negated. So one ``cv2.calibrateCamera`` over the direct views
+(object points P) and the raw mirror views (object points P with x negated) estimates the one
+K and distortion from twice the views. The mirror plane then follows from each pose pair:
+``R'_i diag(-1, 1, 1) = A R_i`` with ``A = I - 2 n n^T`` and ``t'_i = A t_i + 2 d n``
+(camera coordinates); a joint least-squares refinement of the plane and the board poses over
+the reprojection error of both views finishes it. The mirror camera is reported as the
+*flipped* virtual camera (``lipphys.scene.flipped_virtual_camera``), whose image is the mirror
+half flipped left-right.
+
+Command line (also for real photographs)::
+
+    python -m lipphys.calib --rig frame*.png --pattern 9 6 --square 6 --split 640
+    python -m lipphys.calib --left l*.png --right r*.png --pattern 9 6 --square 25
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import logging
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+from scipy.optimize import least_squares
+
+from lipphys.scene import Camera, Mirror, flipped_virtual_camera
+
+log = logging.getLogger("lipphys")
+MIRROR_X = np.diag([-1.0, 1.0, 1.0])
+
+
+def board_points(pattern, square):
+    """Object points of the inner corners in OpenCV's order, (nx * ny, 3) float32."""
+    nx, ny = pattern
+    gx, gy = np.meshgrid(np.arange(nx), np.arange(ny))
+    return np.column_stack([gx.ravel(), gy.ravel(), np.zeros(gx.size)]).astype(np.float32) \
+        * np.float32(square)
+
+
+def split_views(gray, split):
+    """The direct part (frame coordinates) and the flipped mirror part of a rig frame.
+
+    Parameters
+    ----------
+    gray : (H, W) uint8 ndarray
+    split : int
+        Columns ``< split`` hold the mirror view.
+
+    Returns
+    -------
+    direct, mirror_flipped : (H, W) uint8 ndarray
+        The other part is filled with mid-grey.
+    """
+    direct = gray.copy()
+    direct[:, :split] = 128
+    mirror = gray.copy()
+    mirror[:, split:] = 128
+    return direct, np.ascontiguousarray(mirror[:, ::-1])
+
+
+def find_corners(gray, pattern):
+    """Inner corners of a checkerboard, (K, 2) float32, or None if not found."""
+    found, pts = cv2.findChessboardCornersSB(gray, tuple(pattern), cv2.CALIB_CB_ACCURACY)
+    return pts.reshape(-1, 2).astype(np.float32) if found else None
+
+
+def _orient_like(pts, ref_order_pts):
+    """Return ``pts`` or its reversal, whichever matches the direction of the reference."""
+    a = pts[-1] - pts[0]
+    b = ref_order_pts[-1] - ref_order_pts[0]
+    return pts if a @ b >= 0 else pts[::-1].copy()
+
+
+def _rt(R, t):
+    rvec, _ = cv2.Rodrigues(R)
+    return rvec.ravel(), np.asarray(t, float).ravel()
+
+
+def mirror_from_poses(R_d, t_d, R_m, t_m):
+    """The mirror plane ``n . X = d`` (camera coordinates) implied by pose pairs.
+
+    Parameters
+    ----------
+    R_d, t_d : (P, 3, 3), (P, 3) ndarray
+        Board poses seen directly.
+    R_m, t_m : (P, 3, 3), (P, 3) ndarray
+        Poses of the x-mirrored board seen in the mirror.
+
+    Returns
+    -------
+    normal : (3,) ndarray
+        Unit normal, pointing toward the camera side.
+    d : float
+    """
+    A = np.einsum("pij,jk,plk->pil", R_m, MIRROR_X, R_d).mean(axis=0)
+    # I - A = 2 n n^T: the normal is its top eigenvector.
+    w, V = np.linalg.eigh(np.eye(3) - 0.5 * (A + A.T))
+    n = V[:, -1]
+    Apure = np.eye(3) - 2 * np.outer(n, n)
+    d = float(np.mean((t_m - t_d @ Apure.T) @ n) / 2)
+    if d > 0:  # the camera (origin) is on the reflecting side: n . 0 - d > 0
+        n, d = -n, -d
+    return n, d
+
+
+def calibrate_rig(direct_pts, mirror_pts, obj, image_size, refine=True,
+                  flags=cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST):
+    """Calibrate one camera and a mirror from corners seen directly and in the mirror.
+
+    Parameters
+    ----------
+    direct_pts : list of (K, 2) ndarray
+        Corners in the direct view (frame pixels), one per pose.
+    mirror_pts : list of (K, 2) ndarray
+        The same corners in the mirror view, in raw frame pixels (not flipped), same order.
+    obj : (K, 3) ndarray
+        Board object points.
+    image_size : (2,) tuple of int
+        (width, height).
+    refine : bool
+        Jointly refine the mirror plane and the board poses.
+    flags : int
+        ``cv2.calibrateCamera`` flags. The default keeps two radial terms: with a long lens
+        (narrow field of view) k3 and the tangential terms are not observable and only trade
+        against the focal length and principal point.
+
+    Returns
+    -------
+    dict
+        ``K``, ``dist`` (5,), ``mirror_normal``, ``mirror_d`` (camera coordinates),
+        ``rms_direct``, ``rms_mirror`` (px), ``rms_calibrate`` (OpenCV's), and the cameras.
+    """
+    n = len(direct_pts)
+    if n < 3 or len(mirror_pts) != n:
+        raise ValueError(f"need the target in both views in at least 3 images, got {n}")
+    obj = np.asarray(obj, np.float32)
+    obj_m = (obj @ MIRROR_X).astype(np.float32)
+    objs = [obj] * n + [obj_m] * n
+    imgs = [np.asarray(p, np.float32) for p in direct_pts] + \
+           [np.asarray(p, np.float32) for p in mirror_pts]
+    rms, K, dist, rvecs, tvecs = cv2.calibrateCamera(objs, imgs, tuple(image_size), None, None,
+                                                     flags=flags)
+    R = np.array([cv2.Rodrigues(r)[0] for r in rvecs])
+    t = np.array([tv.ravel() for tv in tvecs])
+    normal, d = mirror_from_poses(R[:n], t[:n], R[n:], t[n:])
+    poses = np.concatenate([np.array([cv2.Rodrigues(r)[0].ravel() for r in R[:n]]), t[:n]], 1)
+
+    # Joint refinement of intrinsics, radial distortion, mirror plane and the board poses:
+    # the mirror ties each pair of views rigidly (one pose per image, not two), which
+    # constrains the focal length far better than independent poses.
+    n_dist = 2
+
+    def unpack(params):
+        fx, fy, cx, cy = params[:4]
+        Kp = np.array([[fx, 0, cx], [0, fy, cy], [0, 0, 1.0]])
+        dp = np.zeros(5)
+        dp[:n_dist] = params[4:4 + n_dist]
+        nrm = params[4 + n_dist:7 + n_dist]
+        return Kp, dp, nrm / np.linalg.norm(nrm), params[7 + n_dist], params[8 + n_dist:]
+
+    def residuals(params):
+        Kp, dp, nrm, dd, pose = unpack(params)
+        A = np.eye(3) - 2 * np.outer(nrm, nrm)
+        res = []
+        for i in range(n):
+            rv, tv = pose[6 * i:6 * i + 3], pose[6 * i + 3:6 * i + 6]
+            p_d, _ = cv2.projectPoints(obj.astype(float), rv, tv, Kp, dp)
+            Rm = A @ cv2.Rodrigues(rv)[0] @ MIRROR_X
+            tm = A @ tv + 2 * dd * nrm
+            p_m, _ = cv2.projectPoints(obj_m.astype(float), cv2.Rodrigues(Rm)[0], tm, Kp, dp)
+            res.append(np.concatenate([(p_d.reshape(-1, 2) - imgs[i]).ravel(),
+                                       (p_m.reshape(-1, 2) - imgs[n + i]).ravel()]))
+        return np.concatenate(res)
+
+    x0 = np.concatenate([[K[0, 0], K[1, 1], K[0, 2], K[1, 2]], dist.ravel()[:n_dist], normal,
+                         [d], poses.ravel()])
+    if refine:
+        x0 = least_squares(residuals, x0, method="lm", x_scale="jac").x
+    K, dist, normal, d, _ = unpack(x0)
+    d = float(d)
+    r = residuals(x0).reshape(n, 2, -1, 2)
+    rms_d = float(np.sqrt((r[:, 0] ** 2).sum(-1).mean()))
+    rms_m = float(np.sqrt((r[:, 1] ** 2).sum(-1).mean()))
+    W = int(image_size[0])
+    real = Camera(K, np.eye(3), np.zeros(3), tuple(int(s) for s in image_size))
+    virtual = flipped_virtual_camera(real, Mirror(normal, d, np.zeros(3), np.ones(2)))
+    dist_flipped = dist.copy()
+    dist_flipped[3] = -dist[3]  # p2 changes sign under u -> W - 1 - u
+    return {
+        "K": K, "dist": dist, "mirror_normal": normal, "mirror_d": d,
+        "rms_direct": rms_d, "rms_mirror": rms_m, "rms_calibrate": float(rms),
+        "n_images": n, "image_size": [W, int(image_size[1])],
+        "direct": {**real.to_dict(), "dist": dist.tolist()},
+        "mirror_flipped": {**virtual.to_dict(), "dist": dist_flipped.tolist()},
+        "baseline_mm": float(np.linalg.norm(virtual.centre - real.centre)),
+    }
+
+
+def detect_rig_corners(paths, pattern, split):
+    """Corners in both views of mirror-rig frames.
+
+    Returns
+    -------
+    direct, mirror : list of (K, 2) ndarray
+        Only images where the target is found in both views; mirror corners in raw frame
+        pixels, ordered to match the direct ones point for point.
+    size : (2,) tuple
+    used : list of str
+    """
+    direct, mirror, used, size = [], [], [], None
+    for path in paths:
+        gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+        if gray is None:
+            raise ValueError(f"{path}: cannot read this image")
+        size = size or (gray.shape[1], gray.shape[0])
+        if (gray.shape[1], gray.shape[0]) != size:
+            raise ValueError(f"{path}: image size {gray.shape[::-1]} differs from {size}")
+        d_img, m_img = split_views(gray, split)
+        pd, pm = find_corners(d_img, pattern), find_corners(m_img, pattern)
+        if pd is None or pm is None:
+            log.info("%s: target not found in %s view", path,
+                     "the direct" if pd is None else "the mirror")
+            continue
+        pd = physical_order(pd, d_img, pattern)
+        pm_raw = physical_order(pm, m_img, pattern)
+        pm_raw[:, 0] = gray.shape[1] - 1 - pm_raw[:, 0]  # back to raw frame pixels
+        direct.append(pd)
+        mirror.append(pm_raw)
+        used.append(str(path))
+    return direct, mirror, size, used
+
+
+def physical_order(pts, gray, pattern):
+    """Order detected corners so that corner 0 is the physical board's first corner.
+
+    A detector may return the corners of a checkerboard in either of two opposite orders. The
+    board is not symmetric under a half turn when it has an even number of squares one way
+    and an odd number the other (as ours): the square diagonally before corner 0 is black.
+    The test runs in an image where the board looks unmirrored (the direct view, or the
+    flipped mirror view).
+
+    Parameters
+    ----------
+    pts : (nx * ny, 2) ndarray
+    gray : (H, W) ndarray
+    pattern : (2,) tuple of int
+
+    Returns
+    -------
+    (nx * ny, 2) float32 ndarray
+    """
+    nx, _ = pattern
+
+    def sample(q):
+        u, v = int(round(q[0])), int(round(q[1]))
+        return float(gray[max(v - 1, 0):v + 2, max(u - 1, 0):u + 2].mean())
+
+    p0, ex, ey = pts[0], pts[1] - pts[0], pts[nx] - pts[0]
+    before = sample(p0 - 0.5 * ex - 0.5 * ey)
+    beside = sample(p0 + 0.5 * ex - 0.5 * ey)
+    out = pts if before < beside else pts[::-1]
+    return np.ascontiguousarray(out, dtype=np.float32)
+
+
+def calibrate_images(paths, pattern, square, split):
+    """Detect and calibrate from mirror-rig images (the ``calibrate`` rule's library call).
+
+    Raises
+    ------
+    ValueError
+        If the target is found in both views in fewer than 3 images (naming the folder).
+    """
+    paths = [str(p) for p in paths]
+    if not paths:
+        raise ValueError("no calibration images given")
+    direct, mirror, size, used = detect_rig_corners(paths, pattern, split)
+    if len(used) < 3:
+        raise ValueError(f"calibration target {tuple(pattern)} found in both views in only "
+                         f"{len(used)} of {len(paths)} images (need 3) under "
+                         f"{Path(paths[0]).parent}; check calibration.inner_corners and "
+                         f"observe.split_column")
+    out = calibrate_rig(direct, mirror, board_points(pattern, square), size)
+    out["images"] = used
+    return out
+
+
+def calibrate_stereo(left_paths, right_paths, pattern, square):
+    """Calibrate an ordinary stereo pair (two cameras) with OpenCV, for real photographs."""
+    obj = board_points(pattern, square)
+    objs, pl, pr, size = [], [], [], None
+    for a, b in zip(left_paths, right_paths, strict=True):
+        ga, gb = (cv2.imread(str(p), cv2.IMREAD_GRAYSCALE) for p in (a, b))
+        if ga is None or gb is None:
+            raise ValueError(f"cannot read {a if ga is None else b}")
+        size = size or ga.shape[::-1]
+        ca, cb = find_corners(ga, pattern), find_corners(gb, pattern)
+        if ca is not None and cb is not None:
+            objs.append(obj)
+            pl.append(physical_order(ca, ga, pattern))
+            pr.append(physical_order(cb, gb, pattern))
+    if len(objs) < 3:
+        raise ValueError(f"target found in both images of only {len(objs)} pairs (need 3)")
+    _, K1, d1, _, _ = cv2.calibrateCamera(objs, pl, size, None, None)
+    _, K2, d2, _, _ = cv2.calibrateCamera(objs, pr, size, None, None)
+    rms, K1, d1, K2, d2, R, T, _, _ = cv2.stereoCalibrate(
+        objs, pl, pr, K1, d1, K2, d2, size, flags=cv2.CALIB_FIX_INTRINSIC)
+    return {"rms": float(rms), "K1": K1.tolist(), "dist1": d1.ravel().tolist(),
+            "K2": K2.tolist(), "dist2": d2.ravel().tolist(), "R": R.tolist(),
+            "T": T.ravel().tolist(), "baseline": float(np.linalg.norm(T)),
+            "n_pairs": len(objs)}
+
+
+def to_json(result):
+    """JSON-ready copy of a calibration result."""
+    out = {}
+    for k, v in result.items():
+        out[k] = v.tolist() if isinstance(v, np.ndarray) else v
+    return out
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(prog="python -m lipphys.calib",
+                                     description="Calibrate a camera-mirror rig or a stereo "
+                                                 "pair from checkerboard images; prints JSON.")
+    parser.add_argument("--rig", nargs="+", help="mirror-rig frames (mirror view on the left)")
+    parser.add_argument("--split", type=int, help="first column of the direct view (rig mode)")
+    parser.add_argument("--left", nargs="+", help="stereo mode: left images")
+    parser.add_argument("--right", nargs="+", help="stereo mode: right images")
+    parser.add_argument("--pattern", nargs=2, type=int, required=True,
+                        metavar=("NX", "NY"), help="inner corners per row and column")
+    parser.add_argument("--square", type=float, required=True, help="square size (your unit)")
+    args = parser.parse_args(argv)
+    try:
+        if args.rig:
+            if args.split is None:
+                parser.error("--rig needs --split")
+            res = calibrate_images(args.rig, args.pattern, args.square, args.split)
+        elif args.left and args.right:
+            res = calibrate_stereo(args.left, args.right, args.pattern, args.square)
+        else:
+            parser.error("give --rig FRAMES or --left and --right")
+    except ValueError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2
+    print(json.dumps(to_json(res), indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,153 @@
+"""Head-pose normalization of the 3D marks into model coordinates (paper section 3).
+
+Per frame: subtract the nose; fit planes to the outer marks of the upper and of the lower lip;
+their intersection line is the x axis; y is the global up made orthogonal to x; z = x cross y.
+Then once for the whole clip: the similarity with per-axis scale that best maps the model's
+marker nodes onto the first frame (the paper did this by hand in a GUI), inverted and applied
+to every frame.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from scipy.optimize import least_squares
+from scipy.spatial.transform import Rotation
+
+
+def fit_plane(points):
+    """Least-squares plane through points (NaN rows ignored).
+
+    Parameters
+    ----------
+    points : (N, 3) ndarray
+
+    Returns
+    -------
+    normal : (3,) ndarray
+        Unit normal (NaN if fewer than 3 finite points).
+    centroid : (3,) ndarray
+    """
+    p = points[np.isfinite(points).all(axis=1)]
+    if len(p) < 3:
+        return np.full(3, np.nan), np.full(3, np.nan)
+    c = p.mean(axis=0)
+    _, _, Vt = np.linalg.svd(p - c)
+    return Vt[-1], c
+
+
+def head_frame(marks, upper, lower, corner_pos, corner_neg, up):
+    """Rotation into the normalized head frame of one frame (paper figure 6).
+
+    Parameters
+    ----------
+    marks : (16, 3) ndarray
+        Lip marks, nose subtracted.
+    upper, lower : (k,) ndarray of int
+        Marks on the outer part of the upper and of the lower lip.
+    corner_pos, corner_neg : int
+        The corners at +x and -x (orient the x axis).
+    up : (3,) ndarray
+        Global up direction in the data's frame.
+
+    Returns
+    -------
+    (3, 3) ndarray
+        Rows x, y, z of the normalized frame (NaN if a plane cannot be fitted).
+    """
+    n_u, _ = fit_plane(marks[upper])
+    n_l, _ = fit_plane(marks[lower])
+    x = np.cross(n_u, n_l)
+    norm = np.linalg.norm(x)
+    if not np.isfinite(norm) or norm < 1e-9:
+        return np.full((3, 3), np.nan)
+    x /= norm
+    span = marks[corner_pos] - marks[corner_neg]
+    if np.isfinite(span).all() and x @ span < 0:
+        x = -x
+    y = up - (up @ x) * x
+    y /= np.linalg.norm(y)
+    return np.stack([x, y, np.cross(x, y)])
+
+
+def fit_similarity_per_axis(model, data):
+    """``data ~ R diag(s) model + t``: rotation, per-axis scale, translation (least squares).
+
+    Parameters
+    ----------
+    model, data : (N, 3) ndarray
+        Corresponding points (NaN rows in ``data`` ignored).
+
+    Returns
+    -------
+    R : (3, 3) ndarray
+    s : (3,) ndarray
+    t : (3,) ndarray
+    rms : float
+        Residual RMS distance (data units).
+    """
+    good = np.isfinite(data).all(axis=1)
+    m, d = model[good], data[good]
+    if len(m) < 4:
+        raise ValueError(f"need at least 4 observed marks to fit the model, have {len(m)}")
+    # Start from the uniform-scale similarity (Umeyama), then free the three scales.
+    mc, dc = m - m.mean(0), d - d.mean(0)
+    U, S, Vt = np.linalg.svd(dc.T @ mc)
+    D = np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))])
+    R0 = U @ D @ Vt
+    s0 = (S * np.diag(D)).sum() / (mc**2).sum()
+
+    def residual(p):
+        R = Rotation.from_rotvec(p[:3]).as_matrix()
+        return ((m * np.exp(p[3:6])) @ R.T + p[6:] - d).ravel()
+
+    p0 = np.concatenate([Rotation.from_matrix(R0).as_rotvec(), np.full(3, np.log(s0)),
+                         d.mean(0) - s0 * m.mean(0) @ R0.T])
+    sol = least_squares(residual, p0, method="lm")
+    R = Rotation.from_rotvec(sol.x[:3]).as_matrix()
+    rms = float(np.sqrt((sol.fun.reshape(-1, 3) ** 2).sum(1).mean()))
+    return R, np.exp(sol.x[3:6]), sol.x[6:], rms
+
+
+def normalize(xyz, model_marks, upper, lower, corners=(0, 4), up=(0.0, -1.0, 0.0),
+              reference_frame=0):
+    """Normalize the clip's 3D marks into model coordinates.
+
+    Parameters
+    ----------
+    xyz : (T, 17, 3) ndarray
+        Triangulated marks (16 = nose), NaN where missing.
+    model_marks : (16, 3) ndarray
+        The model's marker nodes.
+    upper, lower : (k,) ndarray of int
+    corners : (2,) tuple of int
+        Marks at the +x and -x corner.
+    up : (3,) array_like
+        Global up in the data's frame (the direct camera's -y).
+    reference_frame : int
+        Frame the model is fitted to (the paper: the first).
+
+    Returns
+    -------
+    dict
+        ``markers (T, 16, 3)`` in model coordinates; ``head_R (T, 3, 3)``, ``nose (T, 3)``
+        (per-frame normalization); ``fit_R``, ``fit_scale``, ``fit_t`` (model -> normalized
+        frame); ``fit_rms`` (normalized units, mm); ``valid (T,)``.
+    """
+    xyz = np.asarray(xyz, float)
+    up = np.asarray(up, float)
+    T = len(xyz)
+    nose = xyz[:, 16]
+    lips = xyz[:, :16] - nose[:, None]
+    head_R = np.array([head_frame(lips[f], upper, lower, corners[0], corners[1], up)
+                       for f in range(T)])
+    local = np.einsum("tij,tnj->tni", head_R, lips)
+    valid = np.isfinite(head_R).all(axis=(1, 2)) & np.isfinite(nose).all(axis=1)
+    if not valid[reference_frame]:
+        raise ValueError(f"frame {reference_frame} cannot be normalized (nose or lip planes "
+                         f"missing); choose another normalize.reference_frame")
+    R, s, t, rms = fit_similarity_per_axis(model_marks, local[reference_frame])
+    # Inverse: model = diag(1/s) R^T (normalized - t)
+    markers = ((local - t) @ R) / s
+    markers[~valid] = np.nan
+    return {"markers": markers, "head_R": head_R, "nose": nose, "fit_R": R, "fit_scale": s,
+            "fit_t": t, "fit_rms": np.float64(rms), "valid": valid}

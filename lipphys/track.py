@@ -1,0 +1,419 @@
+"""Tracking the 17 ink marks by normalized correlation in both views (paper section 3).
+
+Each frame is split into its two views: the direct view (columns ``>= split``, frame pixels)
+and the mirror view (columns ``< split``), flipped left-right so that it is the ordinary image
+of the flipped virtual camera (``u_f = W - 1 - u``). Everything here works in those view
+images; ``tracks.npz`` stores the direct view in frame pixels and the mirror view in flipped
+pixels, the coordinates of the cameras in ``cameras.json``.
+
+Per point and view: a template cut around the mark in the first frame; in each new frame a
+search window around a motion prediction (pyramidal Lucas-Kanade flow of the surrounding
+lip); ``cv2.matchTemplate`` with ``TM_CCOEFF_NORMED``; a parabolic sub-pixel peak. Failure detection: a score below
+``min_score`` (the mark is hidden or changed) or a jump from the prediction beyond
+``max_jump_px``; such a point is flagged and stored as NaN, never guessed, and re-acquired
+by a wider search once it scores well again.
+"""
+
+from __future__ import annotations
+
+import csv
+import logging
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+log = logging.getLogger("lipphys")
+
+OK, LOST, JUMP, REACQUIRED, CORRECTED = 0, 1, 2, 3, 4
+STATUS_NAMES = {OK: "ok", LOST: "lost (low score)", JUMP: "implausible jump",
+                REACQUIRED: "re-acquired", CORRECTED: "corrected by hand"}
+VIEWS = ("direct", "mirror")
+N_POINTS = 17
+NOSE = 16
+
+
+def view_images(frame_gray, split):
+    """The direct and the flipped mirror view of one frame, each (H, W) float32.
+
+    The half that belongs to the other view is filled with its mean so that it neither
+    matches a template nor looks like ink.
+    """
+    g = frame_gray.astype(np.float32)
+    direct = g.copy()
+    direct[:, :split] = g[:, split:].mean()
+    mirror = g.copy()
+    mirror[:, split:] = g[:, :split].mean()
+    return direct, np.ascontiguousarray(mirror[:, ::-1])
+
+
+def read_video(path, n_frames=None):
+    """All frames of a video as grey (T, H, W) uint8, with clear errors.
+
+    Raises
+    ------
+    ValueError
+        If the file cannot be opened or has fewer frames than ``n_frames``.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{path}: video file does not exist")
+    cap = cv2.VideoCapture(str(path))
+    if not cap.isOpened():
+        raise ValueError(f"{path}: OpenCV cannot open this video")
+    frames = []
+    while True:
+        ok, bgr = cap.read()
+        if not ok:
+            break
+        frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
+    cap.release()
+    if not frames:
+        raise ValueError(f"{path}: no frames could be decoded")
+    if n_frames is not None and len(frames) < n_frames:
+        raise ValueError(f"{path}: has {len(frames)} frames, the config says {n_frames}")
+    return np.stack(frames[:n_frames] if n_frames else frames)
+
+
+def find_dots(img, n_dots=None, min_area=6, max_area=400, contrast=25.0, size_px=15):
+    """Dark round blobs (ink dots) in a view image.
+
+    Candidates are connected regions of the black top-hat (dark features smaller than a
+    ``size_px`` disc: dots, but not the mouth opening, the lips' outline or shading) above
+    ``contrast`` grey levels, roughly round and compact; with ``n_dots`` the strongest
+    (largest integrated darkness) are kept.
+
+    Parameters
+    ----------
+    img : (H, W) float32 ndarray
+    n_dots : int, optional
+
+    Returns
+    -------
+    (K, 2) ndarray
+        Darkness-weighted centroids.
+    """
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size_px, size_px))
+    ink = cv2.morphologyEx(cv2.GaussianBlur(img, (0, 0), 0.7), cv2.MORPH_BLACKHAT, disc)
+    mask = (ink > contrast).astype(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
+    found = []
+    for k in range(1, n):
+        x, y, w, h, area = stats[k]
+        if not min_area <= area <= max_area:
+            continue
+        if max(w, h) > 3.5 * min(w, h) or area < 0.4 * w * h:  # streaks, edges, rings
+            continue
+        sl = np.s_[y:y + h, x:x + w]
+        wgt = ink[sl] * (labels[sl] == k)
+        yy, xx = np.mgrid[y:y + h, x:x + w]
+        found.append(((wgt * xx).sum() / wgt.sum(), (wgt * yy).sum() / wgt.sum(), wgt.sum()))
+    found = np.array(found).reshape(-1, 3)
+    if n_dots is not None:
+        found = found[np.argsort(-found[:, 2])[:n_dots]]
+    # A dot that touches another dark feature (the mouth corner) drags its region's centroid:
+    # move each to the peak of the blurred top-hat nearby, where the dot itself is darkest.
+    peak_map = cv2.GaussianBlur(ink, (0, 0), 1.5)
+    return np.array([_local_peak(peak_map, p, 4) for p in found[:, :2]]).reshape(-1, 2)
+
+
+def _local_peak(img, uv, radius):
+    """Sub-pixel maximum of ``img`` within ``radius`` px of ``uv``."""
+    u, v = int(round(uv[0])), int(round(uv[1]))
+    H, W = img.shape
+    y0, y1 = max(v - radius, 0), min(v + radius + 1, H)
+    x0, x1 = max(u - radius, 0), min(u + radius + 1, W)
+    win = img[y0:y1, x0:x1]
+    iy, ix = np.unravel_index(np.argmax(win), win.shape)
+    dx, dy = _subpixel_peak(win, (ix, iy))
+    return np.array([x0 + ix + dx, y0 + iy + dy])
+
+
+def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2):
+    """Find and label the 17 marks of one view among candidate dots, from the known layout.
+
+    The nose is the top-most strong candidate. The 16 lip marks are matched to the model's
+    marker nodes (``model_marks``, the layout of ``lipphys.mesh.MARKER_SITES``) seen from a
+    range of yaw angles: for each, an affine map from the projected layout to the image and a
+    one-to-one assignment (Hungarian) are alternated; the best fit wins. Extra candidates
+    (shading, the mouth opening's edges) are simply left unassigned.
+
+    Parameters
+    ----------
+    dots : (K, 2) ndarray
+        Candidates, strongest first (``find_dots``), K >= 17.
+    model_marks : (16, 3) ndarray
+        Marker nodes of the model (model coordinates: x right, y up, z forward).
+    yaw_range_deg : float
+    max_residual : float
+        Largest acceptable RMS misfit, as a fraction of the mouth width.
+
+    Returns
+    -------
+    (17, 2) ndarray
+        Dots in mark order (16 = nose).
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    dots = np.asarray(dots, dtype=float)
+    if len(dots) < N_POINTS:
+        raise ValueError(f"found {len(dots)} ink dots, expected at least {N_POINTS}")
+    strong = dots[: N_POINTS + 3]
+    nose = dots[np.flatnonzero((dots == strong[np.argmin(strong[:, 1])]).all(1))[0]]
+    cand = dots[~(dots == nose).all(1)]
+    best = (np.inf, None)
+    for yaw in np.radians(np.arange(-yaw_range_deg, yaw_range_deg + 1e-9, 5.0)):
+        c, s = np.cos(yaw), np.sin(yaw)
+        layout = np.column_stack([model_marks[:, 0] * c + model_marks[:, 2] * s,
+                                  -model_marks[:, 1]])
+        # Start: match the layout's extent to the strongest 16 candidates' extent.
+        top = cand[:16]
+        scale = np.ptp(top, axis=0) / np.maximum(np.ptp(layout, axis=0), 1e-9)
+        A = np.diag(scale)
+        b = top.mean(0) - layout.mean(0) @ A
+        for _ in range(8):
+            pred = layout @ A + b
+            cost = np.linalg.norm(pred[:, None] - cand[None], axis=2)
+            rows, cols = linear_sum_assignment(cost)
+            X = np.column_stack([layout[rows], np.ones(len(rows))])
+            sol, *_ = np.linalg.lstsq(X, cand[cols], rcond=None)
+            A, b = sol[:2], sol[2]
+        pred = layout @ A + b
+        width = np.ptp(pred[:, 0])
+        res = np.sqrt(((pred[rows] - cand[cols]) ** 2).sum(1).mean()) / max(width, 1e-9)
+        if res < best[0]:
+            best = (res, cand[cols[np.argsort(rows)]])
+    if best[0] > max_residual:
+        raise ValueError(f"the dots do not match the marker layout (misfit {best[0]:.2f} of "
+                         f"the mouth width)")
+    return np.concatenate([best[1], nose[None]])
+
+
+def _subpixel_peak(score, loc):
+    """Parabolic refinement of a correlation peak, (dx, dy) added to the integer ``loc``."""
+    x, y = loc
+    dx = dy = 0.0
+    if 0 < x < score.shape[1] - 1:
+        l, c, r = score[y, x - 1], score[y, x], score[y, x + 1]
+        den = l - 2 * c + r
+        dx = 0.5 * (l - r) / den if den < 0 else 0.0
+    if 0 < y < score.shape[0] - 1:
+        t, c, b = score[y - 1, x], score[y, x], score[y + 1, x]
+        den = t - 2 * c + b
+        dy = 0.5 * (t - b) / den if den < 0 else 0.0
+    return float(np.clip(dx, -0.5, 0.5)), float(np.clip(dy, -0.5, 0.5))
+
+
+def cut_template(img, uv, radius):
+    """A (2r+1)^2 template centred on the sub-pixel point ``uv`` (bilinear), float32."""
+    size = 2 * radius + 1
+    return cv2.getRectSubPix(img, (size, size), (float(uv[0]), float(uv[1])))
+
+
+def match(img, template, centre, search):
+    """Best normalized-correlation match of ``template`` near ``centre``.
+
+    Parameters
+    ----------
+    img : (H, W) float32
+    template : (2r+1, 2r+1) float32
+    centre : (2,) ndarray
+        Predicted position.
+    search : int
+        Half-size of the search window (px).
+
+    Returns
+    -------
+    uv : (2,) ndarray
+        Sub-pixel position of the template's centre (NaN if the window leaves the image).
+    score : float
+    """
+    r = template.shape[0] // 2
+    H, W = img.shape
+    cu, cv = int(round(centre[0])), int(round(centre[1]))
+    x0, y0 = cu - search - r, cv - search - r
+    x1, y1 = cu + search + r + 1, cv + search + r + 1
+    if x0 < 0 or y0 < 0 or x1 > W or y1 > H:
+        return np.array([np.nan, np.nan]), -1.0
+    res = cv2.matchTemplate(img[y0:y1, x0:x1], template, cv2.TM_CCOEFF_NORMED)
+    _, best, _, loc = cv2.minMaxLoc(res)
+    dx, dy = _subpixel_peak(res, loc)
+    return np.array([x0 + loc[0] + dx + r, y0 + loc[1] + dy + r]), float(best)
+
+
+def track_view(images, start, cfg, progress=None):
+    """Track the marks of one view through a clip.
+
+    The motion prediction for each frame is pyramidal Lucas-Kanade optical flow of the lip
+    region around each point (it follows the fast jaw and lip motions that a
+    constant-velocity guess misses); the measurement is the normalized-correlation match of
+    the point's first-frame template in a small window around that prediction, so that the
+    track does not drift.
+
+    Parameters
+    ----------
+    images : sequence of (H, W) float32
+        The view image of every frame.
+    start : (P, 2) ndarray
+        Positions in the first frame.
+    cfg : dict
+        ``template_radius``, ``search_radius``, ``reacquire_radius``, ``flow_window`` (px),
+        ``min_score``, ``max_jump_px``.
+    progress : callable, optional
+        Called with the frame index.
+
+    Returns
+    -------
+    uv : (T, P, 2) ndarray
+        NaN where lost.
+    score : (T, P) ndarray
+    status : (T, P) int ndarray
+    """
+    T, P = len(images), len(start)
+    r = int(cfg["template_radius"])
+    uv = np.full((T, P, 2), np.nan)
+    score = np.full((T, P), np.nan)
+    status = np.zeros((T, P), dtype=np.int8)
+    uv[0], score[0] = start, 1.0
+    templates = [cut_template(images[0], p, r) for p in start]
+    last = np.array(start, dtype=float)  # last position (measured, or predicted while lost)
+    lost = np.zeros(P, dtype=bool)
+    win = int(cfg["flow_window"])
+    lk = dict(winSize=(win, win), maxLevel=3,
+              criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01))
+    prev8 = np.clip(images[0], 0, 255).astype(np.uint8)
+    # While a mark is hidden, predict it from its nearest neighbours in the first frame: it
+    # moves as they have moved since it was last seen.
+    dist0 = np.linalg.norm(start[:, None] - start[None], axis=2)
+    np.fill_diagonal(dist0, np.inf)
+    neighbours = np.argsort(dist0, axis=1)[:, :4]
+    seen_at = np.zeros(P, dtype=int)  # frame of the last measurement
+    for t in range(1, T):
+        if progress is not None:
+            progress(t)
+        cur8 = np.clip(images[t], 0, 255).astype(np.uint8)
+        flow, ok, _ = cv2.calcOpticalFlowPyrLK(prev8, cur8, last.astype(np.float32)[:, None],
+                                               None, **lk)
+        pred = np.where(ok.reshape(-1, 1).astype(bool), flow.reshape(-1, 2), last)
+        for p in np.flatnonzero(lost):
+            nb = [q for q in neighbours[p] if np.isfinite(uv[t - 1, q]).all()
+                  and np.isfinite(uv[seen_at[p], q]).all()]
+            if nb:
+                shift = (uv[t - 1, nb] - uv[seen_at[p], nb]).mean(axis=0)
+                pred[p] = uv[seen_at[p], p] + shift + (pred[nb] - uv[t - 1, nb]).mean(axis=0)
+        for p in range(P):
+            search = cfg["reacquire_radius"] if lost[p] else cfg["search_radius"]
+            pos, s = match(images[t], templates[p], pred[p], int(search))
+            score[t, p] = s
+            if not np.isfinite(pos).all() or s < cfg["min_score"]:
+                status[t, p], lost[p] = LOST, True
+                last[p] = pred[p]  # follow the flow while the mark is hidden
+                continue
+            if np.linalg.norm(pos - pred[p]) > cfg["max_jump_px"]:
+                status[t, p], lost[p] = JUMP, True
+                last[p] = pred[p]
+                continue
+            status[t, p] = REACQUIRED if lost[p] else OK
+            lost[p] = False
+            last[p] = uv[t, p] = pos
+            seen_at[p] = t
+        prev8 = cur8
+    return uv, score, status
+
+
+def read_corrections(path, n_frames, width):
+    """The hand-corrections file: CSV rows ``frame,view,point,u,v`` in raw frame pixels.
+
+    ``view`` is ``direct`` or ``mirror`` (or 0 / 1); ``point`` is 0..16 (16 = nose).
+
+    Returns
+    -------
+    list of (frame, view, point, (u, v) in the view's coordinates)
+
+    Raises
+    ------
+    ValueError
+        Naming the file and line of an entry that does not exist.
+    """
+    path = Path(path)
+    if not path.is_file():
+        raise ValueError(f"{path}: corrections file does not exist")
+    out = []
+    with open(path, newline="") as fh:
+        rows = [r for r in csv.reader(fh) if r and not r[0].lstrip().startswith("#")]
+    if rows and rows[0][0].strip().lower() == "frame":
+        rows = rows[1:]
+    for line, row in enumerate(rows, start=2):
+        try:
+            frame, view, point, u, v = (c.strip() for c in row)
+            frame, point, u, v = int(frame), int(point), float(u), float(v)
+        except ValueError as err:
+            raise ValueError(f"{path}, entry {line}: expected frame,view,point,u,v "
+                             f"({err})") from err
+        view = {"direct": 0, "mirror": 1, "0": 0, "1": 1}.get(view.lower())
+        if view is None:
+            raise ValueError(f"{path}, entry {line}: view must be direct or mirror")
+        if not 0 <= point < N_POINTS:
+            raise ValueError(f"{path}, entry {line}: point {point} does not exist "
+                             f"(0..{N_POINTS - 1}, 16 = nose)")
+        if not 0 <= frame < n_frames:
+            raise ValueError(f"{path}, entry {line}: frame {frame} does not exist "
+                             f"(0..{n_frames - 1})")
+        uv = (width - 1 - u, v) if view == 1 else (u, v)
+        out.append((frame, view, point, uv))
+    return out
+
+
+def apply_corrections(uv, status, corrections):
+    """Override tracked positions with hand corrections (in place), status CORRECTED."""
+    for frame, view, point, pos in corrections:
+        uv[frame, point, view] = pos
+        status[frame, point, view] = CORRECTED
+    return uv, status
+
+
+def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None):
+    """Track all 17 marks in both views of a clip.
+
+    Parameters
+    ----------
+    frames : (T, H, W) uint8 ndarray
+        Grey frames.
+    split : int
+        First column of the direct view.
+    cfg : dict
+        The ``track`` section of the config.
+    model_marks : (16, 3) ndarray
+        The model's marker nodes (the known layout of the marks).
+    corrections : list
+        From ``read_corrections``.
+    progress : callable, optional
+
+    Returns
+    -------
+    dict
+        ``uv (T, 17, 2, 2)``, ``score (T, 17, 2)``, ``status (T, 17, 2)``.
+    """
+    T = len(frames)
+    views = [view_images(f, split) for f in frames]
+    uv = np.full((T, N_POINTS, 2, 2), np.nan)
+    score = np.full((T, N_POINTS, 2), np.nan)
+    status = np.zeros((T, N_POINTS, 2), dtype=np.int8)
+    for v in range(2):
+        imgs = [pair[v] for pair in views]
+        dots = find_dots(imgs[0], n_dots=2 * N_POINTS, contrast=cfg["dot_contrast"])
+        # Drop what the filled-in other half makes at the view boundary.
+        edge = split if v == 0 else frames.shape[2] - 1 - split
+        dots = dots[np.abs(dots[:, 0] - edge) > 12]
+        try:
+            start = label_dots(dots, model_marks)
+        except ValueError as err:
+            raise ValueError(f"first frame, {VIEWS[v]} view: {err}; the marks must all be "
+                             f"visible in frame 0 (or give their positions in the "
+                             f"corrections file)") from err
+        u, s, st = track_view(imgs, start, cfg,
+                              progress=(lambda t, v=v: progress(v, t)) if progress else None)
+        uv[:, :, v], score[:, :, v], status[:, :, v] = u, s, st
+    apply_corrections(uv, status, corrections)
+    return {"uv": uv, "score": score, "status": status,
+            "views": np.array(VIEWS), "split": np.int64(split)}

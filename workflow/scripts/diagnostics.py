@@ -1,0 +1,16 @@
+"""Rule diagnostics: every observation stage scored against ground truth."""
+
+import json
+
+from lipphys.evaluate import observation_diagnostics
+from lipphys.io import load_json, load_npz, save_json, setup_log
+from lipphys.model import load_model
+
+smk = snakemake  # noqa: F821
+log = setup_log(smk.log[0])
+diag = observation_diagnostics(
+    load_npz(smk.input.truth), load_json(smk.input.scene), load_npz(smk.input.tracks),
+    load_json(smk.input.cameras), load_npz(smk.input.points), load_npz(smk.input.normalized),
+    load_model(smk.input.mesh), smk.config["observe"]["normalize"])
+save_json(smk.output.json, diag)
+log.info("%s", json.dumps(diag, indent=1))

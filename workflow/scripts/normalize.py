@@ -1,0 +1,17 @@
+"""Rule normalize: head-pose normalization into the model's coordinate frame."""
+
+from lipphys.io import load_npz, save_npz, setup_log
+from lipphys.model import load_model
+from lipphys.normalize import normalize
+
+smk = snakemake  # noqa: F821
+log = setup_log(smk.log[0])
+points = load_npz(smk.input.points, required=("xyz",))
+model = load_model(smk.input.mesh)
+out = normalize(points["xyz"], model["nodes"][model["markers"]], model["upper_outer"],
+                model["lower_outer"], up=smk.params.cfg["up"],
+                reference_frame=smk.params.cfg["reference_frame"])
+save_npz(smk.output.normalized, **out)
+log.info("normalized %d frames; model fit to frame %d: scale %s mm/unit, rms %.3f mm",
+         int(out["valid"].sum()), smk.params.cfg["reference_frame"],
+         out["fit_scale"].round(2).tolist(), float(out["fit_rms"]))
