@@ -10,6 +10,7 @@ validate_config(config)
 include: "workflow/rules/model.smk"
 include: "workflow/rules/synth.smk"
 include: "workflow/rules/observe.smk"
+include: "workflow/rules/learn.smk"
 
 
 rule all:
@@ -17,3 +18,4 @@ rule all:
         rules.mesh.output,
         rules.render.output,
         rules.diagnostics.output,
+        rules.evaluate.output,

@@ -79,7 +79,13 @@ observe:
     dot_contrast: 25         # grey levels an ink dot is darker than its surroundings
   triangulate:
     min_angle_deg: 2.0       # rays closer to parallel than this are flagged
-    max_gap_mm: 1.5          # rays passing farther apart = the views disagree: dropped
+    max_gap_mm: 0.5          # rays passing farther apart = the views disagree: dropped
   normalize:
     up: [0.0, -1.0, 0.0]     # global up in the direct camera's frame (image rows run down)
     reference_frame: 0       # frame the model is fitted to (paper: the first)
+
+model:
+  rest_frame: 0       # frame whose marks define the rest state (re-linearization point)
+  n_train: 140        # first frames used to learn the modes (paper: 140 of 150)
+  n_modes: 10         # learned modes kept (paper: 10)
+  noise_var: 0.0      # observation-noise variance added in the LLSE [model units^2]

@@ -93,6 +93,16 @@ def _cross_field_problems(config):
                f"speaker.n_frames ({sp['n_frames']})")
     if config["observe"]["track"]["flow_window"] % 2 == 0:
         yield "observe.track.flow_window must be odd"
+    mdl = config["model"]
+    if mdl["n_train"] >= sp["n_frames"]:
+        yield (f"model.n_train ({mdl['n_train']}) must be below speaker.n_frames "
+               f"({sp['n_frames']}): the frames after it are the test set")
+    if mdl["n_modes"] >= mdl["n_train"]:
+        yield (f"model.n_modes ({mdl['n_modes']}) must be below model.n_train "
+               f"({mdl['n_train']}): n samples have at most n - 1 modes")
+    if mdl["rest_frame"] >= sp["n_frames"]:
+        yield (f"model.rest_frame ({mdl['rest_frame']}) must be below speaker.n_frames "
+               f"({sp['n_frames']})")
 
 
 def stage_rng(seed, stage):

@@ -145,20 +145,21 @@ class StrainSolver:
         Returns
         -------
         U, F : (frames, n_dof) ndarray
+            NaN rows for frames with no observed DOF at all.
         """
         goals = np.asarray(goals, dtype=float)
         if goals.ndim != 2 or goals.shape[1] != len(observed):
             raise ValueError(f"goals must have shape (frames, {len(observed)}), "
                              f"got {goals.shape}")
         seen = np.isfinite(goals)
-        if not seen.any(axis=1).all():
-            empty = np.flatnonzero(~seen.any(axis=1)).tolist()
-            raise ValueError(f"frames {empty[:10]} have no observed DOF at all")
         X_all = self.observed_columns(observed)
-        U = np.zeros((len(goals), self.n_dof))
-        F = np.zeros_like(U)
+        # A frame with nothing observed has no deformation to find: NaN, not a guess.
+        U = np.full((len(goals), self.n_dof), np.nan)
+        F = np.full_like(U, np.nan)
         patterns, which = np.unique(seen, axis=0, return_inverse=True)
         for p, mask in enumerate(patterns):  # one small Gram factorization per distinct set
+            if not mask.any():
+                continue
             frames = np.flatnonzero(which.ravel() == p)
             U[frames], F[frames] = self._deform_from_columns(
                 X_all[:, mask], goals[np.ix_(frames, mask)])
@@ -211,3 +212,37 @@ def rest_state(nodes, faces, E, nu, fixed, marker_nodes, targets):
     U, _ = solver.deform_frames(node_dofs(marker_nodes), goals[None, :])
     rest_nodes = nodes + U[0].reshape(-1, 3)
     return rest_nodes, fem.assemble_stiffness(rest_nodes, faces, E, nu), U[0]
+
+
+def displacement_goals(markers, rest_nodes, marker_nodes):
+    """Per-frame goals on the marker DOF: observed marks minus the model's marker nodes.
+
+    Parameters
+    ----------
+    markers : (T, M, 3) ndarray
+        Normalized marks (NaN where lost).
+    rest_nodes : (N, 3) ndarray
+    marker_nodes : (M,) ndarray of int
+
+    Returns
+    -------
+    observed : (3M,) ndarray of int
+    goals : (T, 3M) ndarray
+        NaN where a mark is lost.
+    """
+    goals = (np.asarray(markers, float) - rest_nodes[marker_nodes]).reshape(len(markers), -1)
+    return node_dofs(marker_nodes), goals
+
+
+def deform_clip(rest_nodes, K_rest, fixed, marker_nodes, markers):
+    """Strain-minimizing U and F of every frame (section 4.1); lost marks drop out.
+
+    Returns
+    -------
+    U, F : (T, 3N) ndarray
+    goals : (T, 3M) ndarray
+    """
+    solver = StrainSolver.from_stiffness(K_rest, fem.free_dofs(len(rest_nodes), fixed))
+    observed, goals = displacement_goals(markers, rest_nodes, marker_nodes)
+    U, F = solver.deform_frames(observed, goals)
+    return U, F, goals

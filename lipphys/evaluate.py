@@ -106,3 +106,120 @@ def observation_diagnostics(truth, scene, tracks, cameras, points, normalized, m
             "rms_vs_true_normalization_model_units": float(np.sqrt(np.nanmean(d_norm ** 2))),
         },
     }
+
+
+def case_dofs(markers, first_eight):
+    """Observed DOF of the three cases of Table 1.
+
+    Returns
+    -------
+    dict name -> (m,) ndarray of int
+    """
+    from lipphys.reconstruct import observed_dofs
+
+    return {"xyz8": observed_dofs(first_eight, [0, 1, 2]),
+            "yz": observed_dofs(markers, [1, 2]),
+            "xy": observed_dofs(markers, [0, 1])}
+
+
+def table1(U_train, U_test, targets, n_modes, markers, first_eight, eval_dofs, noise_var=0.0):
+    """The paper's Table 1: MSE per DOF of LLSE reconstructions of the test frames.
+
+    Parameters
+    ----------
+    U_train : (n, d) ndarray
+        Training displacements (learn the mean and covariance).
+    U_test : (k, d) ndarray
+        Test displacements: the observations are taken from these.
+    targets : dict name -> (k, d) ndarray
+        What the reconstructions are scored against (e.g. ``paper``: U_test itself,
+        ``truth``: the true shapes).
+    n_modes : int
+    markers, first_eight : ndarray of int
+        Node ids.
+    eval_dofs : dict name -> (e,) ndarray of int
+        DOF the error is averaged over, per target.
+    noise_var : float
+
+    Returns
+    -------
+    dict target -> case -> {"modes": mse, "full": mse}
+    """
+    from lipphys.modes import low_rank_covariance, sample_covariance, snapshot_pca
+    from lipphys.reconstruct import llse
+
+    mean, modes, eig, _ = snapshot_pca(U_train, n_modes)
+    priors = {"modes": low_rank_covariance(modes, eig), "full": sample_covariance(U_train)}
+    out = {name: {} for name in targets}
+    for case, obs in case_dofs(markers, first_eight).items():
+        for kind, S in priors.items():
+            U_hat, _ = llse(S, mean, obs, U_test[:, obs], noise_var)
+            for name, target in targets.items():
+                e = eval_dofs[name]
+                mse = float(np.mean((U_hat[:, e] - target[:, e]) ** 2))
+                out[name].setdefault(case, {})[kind] = mse
+    return out
+
+
+def true_model_shapes(truth, scene, model, normalize_cfg):
+    """The true lips of every frame mapped into model coordinates, (T, N, 3).
+
+    The same normalization as the data (nose, lip planes, similarity fitted to the reference
+    frame) applied to the *true* marks, and its transform applied to all true nodes.
+    """
+    cam = Camera.from_dict(scene["camera"])
+    marks = true_points_camera_frame(truth, scene)
+    norm = normalize(marks, model["nodes"][model["markers"]], model["upper_outer"],
+                     model["lower_outer"], up=normalize_cfg["up"],
+                     reference_frame=normalize_cfg["reference_frame"])
+    nodes = truth["nodes"] @ cam.R.T + cam.t - norm["nose"][:, None]
+    local = np.einsum("tij,tnj->tni", norm["head_R"], nodes)
+    return ((local - norm["fit_t"]) @ norm["fit_R"]) / norm["fit_scale"]
+
+
+def evaluate_run(disp, modes, rest, truth, scene, n_modes, noise_var, normalize_cfg):
+    """Everything ``metrics.json`` holds.
+
+    Returns
+    -------
+    dict
+        ``variance_explained``, ``table1`` (against the deformation from all marks, the
+        paper's measure), ``table1_vs_truth`` (against the true lips in model coordinates,
+        over the lip ring's DOF), ``paper`` (the paper's numbers), ``eigenvalues``.
+    """
+    from lipphys import fem, mesh
+    from lipphys.paper import paper_results
+
+    U = disp["U"]
+    train, test = disp["train"], disp["test"]
+    free = fem.free_dofs(len(rest["nodes"]), rest["fixed"])
+    true_nodes = true_model_shapes(truth, scene, rest, normalize_cfg)
+    U_true = (true_nodes - rest["nodes"]).reshape(len(true_nodes), -1)
+    ring = np.arange(3 * mesh.N_LIP_NODES)
+    tab = table1(U[train], U[test], {"paper": U[test], "truth": U_true[test]}, n_modes,
+                 rest["markers"], rest["first_eight"],
+                 {"paper": free, "truth": np.intersect1d(free, ring)}, noise_var)
+    return {
+        "variance_explained": float(modes["variance_explained"]),
+        "eigenvalues": modes["eigenvalues"].tolist(),
+        "n_train": int(len(train)), "n_test": int(len(test)), "n_modes": int(n_modes),
+        "table1": tab["paper"], "table1_vs_truth": tab["truth"],
+        "deformation_vs_truth_mse": float(np.mean((U[test][:, free] - U_true[test][:, free])
+                                                  ** 2)),
+        "paper": paper_results(),
+    }
+
+
+def write_table1(path, metrics):
+    """Table 1 as CSV: ours (paper's measure, and vs truth) beside the paper's."""
+    from lipphys.paper import CASES
+
+    paper = metrics["paper"]["table1"]
+    lines = ["case,constraints,ours_modes,ours_full,truth_modes,truth_full,paper_modes,"
+             "paper_full"]
+    for case, label in CASES.items():
+        o, t, p = metrics["table1"][case], metrics["table1_vs_truth"][case], paper[case]
+        lines.append(f"{case},{label},{o['modes']:.4e},{o['full']:.4e},{t['modes']:.4e},"
+                     f"{t['full']:.4e},{p['modes']:.4e},{p['full']:.4e}")
+    with open(path, "w") as fh:
+        fh.write("\n".join(lines) + "\n")

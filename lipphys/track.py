@@ -257,8 +257,8 @@ def track_view(images, start, cfg, progress=None):
     start : (P, 2) ndarray
         Positions in the first frame.
     cfg : dict
-        ``template_radius``, ``search_radius``, ``reacquire_radius``, ``flow_window`` (px),
-        ``min_score``, ``max_jump_px``.
+        ``template_radius``, ``search_radius``, ``reacquire_radius``, ``flow_window``,
+        ``min_separation_px`` (px), ``min_score``, ``max_jump_px``.
     progress : callable, optional
         Called with the frame index.
 
@@ -317,6 +317,18 @@ def track_view(images, start, cfg, progress=None):
             lost[p] = False
             last[p] = uv[t, p] = pos
             seen_at[p] = t
+        # Two marks never share a place: a match that lands on another mark's position is
+        # that mark, found again by the wrong track. The track that was not continuous
+        # (re-acquired) or scored lower gives way.
+        good = np.flatnonzero(np.isfinite(uv[t, :, 0]))
+        d = np.linalg.norm(uv[t, good, None] - uv[t, None, good], axis=2)
+        np.fill_diagonal(d, np.inf)
+        for i, j in zip(*np.nonzero(np.triu(d < cfg["min_separation_px"])), strict=True):
+            a, b = good[i], good[j]
+            key = [(status[t, q] == OK, score[t, q]) for q in (a, b)]
+            loser = b if key[0] >= key[1] else a
+            uv[t, loser] = np.nan
+            status[t, loser], lost[loser] = JUMP, True
         prev8 = cur8
     return uv, score, status
 

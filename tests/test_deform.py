@@ -146,5 +146,8 @@ def test_nan_goals_rejected_by_single_set_solver(lip, solver):
     goals[0] = np.nan
     with pytest.raises(ValueError, match="NaN"):
         solver.deform(o, goals)
-    with pytest.raises(ValueError, match="no observed DOF"):
-        solver.deform_frames(o, np.full((2, len(o)), np.nan))
+    goals = np.full((2, len(o)), np.nan)
+    goals[1, :3] = 0.01
+    U, F = solver.deform_frames(o, goals)
+    assert np.isnan(U[0]).all() and np.isnan(F[0]).all()  # nothing observed: no guess
+    assert np.isfinite(U[1]).all()

@@ -2,7 +2,7 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 description: Parameters of the lipphys experiment. Every key is required.
 type: object
 additionalProperties: false
-required: [seed, mesh, speaker, rig, render, calibration, observe]
+required: [seed, mesh, speaker, rig, render, calibration, observe, model]
 properties:
   seed:
     description: Top-level seed; every stage derives its own numpy Generator stream from it.
@@ -204,3 +204,13 @@ properties:
             minItems: 3
             maxItems: 3
           reference_frame: {description: "frame the model is fitted to [index]", type: integer, minimum: 0}
+  model:
+    description: Rest state, training and reconstruction (paper sections 4-5).
+    type: object
+    additionalProperties: false
+    required: [rest_frame, n_train, n_modes, noise_var]
+    properties:
+      rest_frame: {description: "frame defining the rest state [index]", type: integer, minimum: 0}
+      n_train: {description: "training frames, the first of the clip [count, paper 140]", type: integer, minimum: 2}
+      n_modes: {description: "learned modes kept [count, paper 10]", type: integer, minimum: 1}
+      noise_var: {description: "LLSE observation-noise variance [model units^2]", type: number, minimum: 0}

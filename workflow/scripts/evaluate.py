@@ -1,0 +1,16 @@
+"""Rule evaluate: Table 1 against the paper's measure and against the true lips."""
+
+from lipphys.evaluate import evaluate_run, write_table1
+from lipphys.io import load_json, load_npz, save_json, setup_log
+from lipphys.model import load_model
+
+smk = snakemake  # noqa: F821
+log = setup_log(smk.log[0])
+metrics = evaluate_run(load_npz(smk.input.displacements), load_npz(smk.input.modes),
+                       load_model(smk.input.rest), load_npz(smk.input.truth),
+                       load_json(smk.input.scene), smk.params.n_modes, smk.params.noise_var,
+                       smk.params.normalize)
+save_json(smk.output.metrics, metrics)
+write_table1(smk.output.table, metrics)
+log.info("variance explained %.4f; table1 %s", metrics["variance_explained"],
+         metrics["table1"])

@@ -1,0 +1,22 @@
+"""Rule rest_state: deform the initial mesh to the rest frame and re-linearize K there."""
+
+import numpy as np
+
+from lipphys.deform import rest_state
+from lipphys.fem import to_csr_arrays
+from lipphys.io import load_npz, save_npz, setup_log
+from lipphys.model import load_model
+
+smk = snakemake  # noqa: F821
+log = setup_log(smk.log[0])
+model = load_model(smk.input.mesh)
+marks = load_npz(smk.input.normalized, required=("markers",))["markers"]
+frame = smk.params.rest_frame
+if not np.isfinite(marks[frame]).any():
+    raise ValueError(f"{smk.input.normalized}: no mark observed in rest frame {frame}")
+nodes, K, U = rest_state(model["nodes"], model["faces"], model["face_E"], float(model["nu"]),
+                         model["fixed"], model["markers"], marks[frame])
+save_npz(smk.output.rest, **{**model, "nodes": nodes, "initial_nodes": model["nodes"],
+                             "U_rest": U, "rest_frame": np.int64(frame), **to_csr_arrays(K)})
+log.info("rest state from frame %d: max node move %.3f units", frame,
+         float(np.abs(U).max()))
