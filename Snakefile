@@ -1,9 +1,11 @@
 # lipphys: the whole experiment as one DAG. Rules live in workflow/rules/ by stage.
-from lipphys.config import validate_config
+from lipphys.config import complete_config, validate_config
 
 configfile: "config.yaml"
 
 
+# A partial section on the command line (--config 'model={n_modes: 8}') keeps the rest of it.
+config.update(complete_config(config, "config.yaml"))
 validate_config(config)
 
 

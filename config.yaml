@@ -76,6 +76,8 @@ observe:
     flow_window: 31          # px, Lucas-Kanade window for the motion prediction
     min_score: 0.6           # normalized correlation below this = lost
     max_jump_px: 6           # px from the prediction beyond which a match is implausible
+    min_separation_px: 5     # two tracks closer than this are one mark: the weaker yields
+    max_dot_offset: 2.0      # px; a match farther than this from any detected ink dot is lost
     dot_contrast: 25         # grey levels an ink dot is darker than its surroundings
   triangulate:
     min_angle_deg: 2.0       # rays closer to parallel than this are flagged

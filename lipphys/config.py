@@ -15,6 +15,35 @@ class ConfigError(ValueError):
     """A config value that cannot work, with the key path and what is wrong."""
 
 
+def deep_merge(base, override):
+    """``base`` with ``override`` merged in, recursively for nested dicts (new dict).
+
+    Snakemake hands values nested in ``--config`` as strings ('8'); where the base value is
+    a number such a string is read as YAML, so the schema sees the number the user typed.
+    """
+    out = dict(base)
+    for k, v in override.items():
+        old = base.get(k)
+        if isinstance(v, dict) and isinstance(old, dict):
+            out[k] = deep_merge(old, v)
+        elif isinstance(v, str) and isinstance(old, (int, float)) and not isinstance(old, bool):
+            out[k] = yaml.safe_load(v)
+        else:
+            out[k] = v
+    return out
+
+
+def complete_config(config, defaults_path):
+    """Fill a partial section given on the command line from the config file.
+
+    ``snakemake --config 'model={n_modes: 8}'`` replaces the whole ``model`` section; merged
+    over ``config.yaml`` it changes only ``n_modes``.
+    """
+    with open(defaults_path) as fh:
+        defaults = yaml.safe_load(fh)
+    return deep_merge(defaults, config)
+
+
 def load_schema(path=SCHEMA):
     with open(path) as fh:
         return yaml.safe_load(fh)

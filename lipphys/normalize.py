@@ -35,7 +35,7 @@ def fit_plane(points):
     return Vt[-1], c
 
 
-def head_frame(marks, upper, lower, corner_pos, corner_neg, up):
+def head_frame(marks, upper, lower, side, up):
     """Rotation into the normalized head frame of one frame (paper figure 6).
 
     Parameters
@@ -44,8 +44,9 @@ def head_frame(marks, upper, lower, corner_pos, corner_neg, up):
         Lip marks, nose subtracted.
     upper, lower : (k,) ndarray of int
         Marks on the outer part of the upper and of the lower lip.
-    corner_pos, corner_neg : int
-        The corners at +x and -x (orient the x axis).
+    side : (16,) ndarray
+        +1 for marks on the +x half of the lips, -1 on the -x half, 0 on the midline: orients
+        the x axis (the planes' intersection has no sign of its own).
     up : (3,) ndarray
         Global up direction in the data's frame.
 
@@ -61,8 +62,11 @@ def head_frame(marks, upper, lower, corner_pos, corner_neg, up):
     if not np.isfinite(norm) or norm < 1e-9:
         return np.full((3, 3), np.nan)
     x /= norm
-    span = marks[corner_pos] - marks[corner_neg]
-    if np.isfinite(span).all() and x @ span < 0:
+    ok = np.isfinite(marks).all(axis=1)
+    pos, neg = ok & (side > 0), ok & (side < 0)
+    if not (pos.any() and neg.any()):
+        return np.full((3, 3), np.nan)
+    if x @ (marks[pos].mean(0) - marks[neg].mean(0)) < 0:
         x = -x
     y = up - (up @ x) * x
     y /= np.linalg.norm(y)
@@ -108,8 +112,7 @@ def fit_similarity_per_axis(model, data):
     return R, np.exp(sol.x[3:6]), sol.x[6:], rms
 
 
-def normalize(xyz, model_marks, upper, lower, corners=(0, 4), up=(0.0, -1.0, 0.0),
-              reference_frame=0):
+def normalize(xyz, model_marks, upper, lower, up=(0.0, -1.0, 0.0), reference_frame=0):
     """Normalize the clip's 3D marks into model coordinates.
 
     Parameters
@@ -119,8 +122,6 @@ def normalize(xyz, model_marks, upper, lower, corners=(0, 4), up=(0.0, -1.0, 0.0
     model_marks : (16, 3) ndarray
         The model's marker nodes.
     upper, lower : (k,) ndarray of int
-    corners : (2,) tuple of int
-        Marks at the +x and -x corner.
     up : (3,) array_like
         Global up in the data's frame (the direct camera's -y).
     reference_frame : int
@@ -138,8 +139,8 @@ def normalize(xyz, model_marks, upper, lower, corners=(0, 4), up=(0.0, -1.0, 0.0
     T = len(xyz)
     nose = xyz[:, 16]
     lips = xyz[:, :16] - nose[:, None]
-    head_R = np.array([head_frame(lips[f], upper, lower, corners[0], corners[1], up)
-                       for f in range(T)])
+    side = np.sign(np.round(model_marks[:, 0], 9))
+    head_R = np.array([head_frame(lips[f], upper, lower, side, up) for f in range(T)])
     local = np.einsum("tij,tnj->tni", head_R, lips)
     valid = np.isfinite(head_R).all(axis=(1, 2)) & np.isfinite(nose).all(axis=1)
     if not valid[reference_frame]:

@@ -8,7 +8,9 @@ pixels, the coordinates of the cameras in ``cameras.json``.
 
 Per point and view: a template cut around the mark in the first frame; in each new frame a
 search window around a motion prediction (pyramidal Lucas-Kanade flow of the surrounding
-lip); ``cv2.matchTemplate`` with ``TM_CCOEFF_NORMED``; a parabolic sub-pixel peak. Failure detection: a score below
+lip); ``cv2.matchTemplate`` with ``TM_CCOEFF_NORMED``; a parabolic sub-pixel peak; and a
+check that an ink dot is really found there (``find_dots`` in the same frame).
+Failure detection: a score below
 ``min_score`` (the mark is hidden or changed) or a jump from the prediction beyond
 ``max_jump_px``; such a point is flagged and stored as NaN, never guessed, and re-acquired
 by a wider search once it scores well again.
@@ -258,7 +260,7 @@ def track_view(images, start, cfg, progress=None):
         Positions in the first frame.
     cfg : dict
         ``template_radius``, ``search_radius``, ``reacquire_radius``, ``flow_window``,
-        ``min_separation_px`` (px), ``min_score``, ``max_jump_px``.
+        ``min_separation_px``, ``max_dot_offset`` (px), ``min_score``, ``max_jump_px``.
     progress : callable, optional
         Called with the frame index.
 
@@ -295,6 +297,11 @@ def track_view(images, start, cfg, progress=None):
         flow, ok, _ = cv2.calcOpticalFlowPyrLK(prev8, cur8, last.astype(np.float32)[:, None],
                                                None, **lk)
         pred = np.where(ok.reshape(-1, 1).astype(bool), flow.reshape(-1, 2), last)
+        # Ink dots found independently in this frame: a correlation match that is not on one
+        # is on the occluder, the mouth or shading, not on the mark.
+        lo = np.floor(np.nanmin(pred, axis=0) - 40).astype(int).clip(0)
+        hi = np.ceil(np.nanmax(pred, axis=0) + 40).astype(int)
+        dots = find_dots(images[t][lo[1]:hi[1], lo[0]:hi[0]], contrast=cfg["dot_contrast"]) + lo
         for p in np.flatnonzero(lost):
             nb = [q for q in neighbours[p] if np.isfinite(uv[t - 1, q]).all()
                   and np.isfinite(uv[seen_at[p], q]).all()]
@@ -311,6 +318,10 @@ def track_view(images, start, cfg, progress=None):
                 continue
             if np.linalg.norm(pos - pred[p]) > cfg["max_jump_px"]:
                 status[t, p], lost[p] = JUMP, True
+                last[p] = pred[p]
+                continue
+            if len(dots) == 0 or np.linalg.norm(dots - pos, axis=1).min() > cfg["max_dot_offset"]:
+                status[t, p], lost[p] = LOST, True
                 last[p] = pred[p]
                 continue
             status[t, p] = REACQUIRED if lost[p] else OK

@@ -1,0 +1,192 @@
+import cv2
+import numpy as np
+import pytest
+
+from lipphys import calib, normalize, track, triangulate
+from lipphys.scene import Camera, look_at
+
+
+def two_cameras():
+    K = np.array([[1500.0, 0, 640], [0, 1500.0, 360], [0, 0, 1]])
+    R1, t1 = look_at([60, 0, 450], [0, 0, 0])
+    R2, t2 = look_at([-200, 20, 380], [0, 0, 0])
+    return (Camera(K, R1, t1, (1280, 720)), Camera(K, R2, t2, (1280, 720)))
+
+
+def cam_dict(c):
+    return {"K": c.K, "dist": np.zeros(5), "R": c.R, "t": c.t}
+
+
+def test_rays_that_meet_give_the_point_with_zero_gap(rng):
+    c1, c2 = two_cameras()
+    X = rng.normal(scale=20, size=(30, 3))
+    uv = np.stack([c1.project(X)[0], c2.project(X)[0]], axis=1)[None]  # (1, 30, 2, 2)
+    out = triangulate.triangulate_tracks(uv, {"direct": cam_dict(c1),
+                                              "mirror_flipped": cam_dict(c2)})
+    np.testing.assert_allclose(out["xyz"][0], X, atol=1e-7)
+    assert np.nanmax(out["gap"]) < 1e-7
+    assert not out["flags"].any()
+
+
+def test_agrees_with_opencv_on_noisy_projections(rng):
+    c1, c2 = two_cameras()
+    X = rng.normal(scale=20, size=(50, 3))
+    u1 = c1.project(X)[0] + rng.normal(scale=0.3, size=(50, 2))
+    u2 = c2.project(X)[0] + rng.normal(scale=0.3, size=(50, 2))
+    out = triangulate.triangulate_tracks(np.stack([u1, u2], 1)[None],
+                                         {"direct": cam_dict(c1), "mirror_flipped": cam_dict(c2)})
+    P1 = c1.K @ np.column_stack([c1.R, c1.t])
+    P2 = c2.K @ np.column_stack([c2.R, c2.t])
+    h = cv2.triangulatePoints(P1, P2, u1.T, u2.T)
+    ref = (h[:3] / h[3]).T
+    # Midpoint and DLT differ at the noise level only.
+    assert np.abs(out["xyz"][0] - ref).max() < 0.2
+    assert np.abs(out["xyz"][0] - X).max() < 1.0
+    assert (out["gap"][0] > 0).all()
+
+
+def test_parallel_and_lost_rays_flagged():
+    c = np.zeros(3)
+    d = np.array([[0, 0, 1.0]])
+    xyz, gap, parallel = triangulate.closest_point(c, d, np.array([10.0, 0, 0]), d)
+    assert parallel[0] and np.isnan(xyz).all()
+    c1, c2 = two_cameras()
+    uv = np.full((1, 1, 2, 2), np.nan)
+    uv[0, 0, 0] = [600, 300]
+    out = triangulate.triangulate_tracks(uv, {"direct": cam_dict(c1),
+                                              "mirror_flipped": cam_dict(c2)})
+    assert np.isnan(out["xyz"]).all() and out["flags"][0, 0] == triangulate.LOST_IN_VIEW
+
+
+def test_calibration_recovers_known_rig(rng):
+    """Synthetic target projected through a known camera and mirror (no rendering)."""
+    from lipphys.scene import Mirror, flipped_virtual_camera
+
+    K = np.array([[1800.0, 0, 630], [0, 1800.0, 365], [0, 0, 1]])
+    cam = Camera(K, np.eye(3), np.zeros(3), (1280, 720))
+    n = np.array([0.9, 0.0, 0.43])
+    n /= np.linalg.norm(n)
+    mirror = Mirror(n, float(n @ np.array([-120.0, 0, 420])), np.zeros(3), np.ones(2))
+    obj = calib.board_points((9, 6), 6.0)
+    direct, seen = [], []
+    from lipphys.speaker import euler_to_matrix
+    for _ in range(15):
+        R = euler_to_matrix(rng.uniform(-0.4, 0.4, 3))[0] @ np.diag([1, -1, -1.0])
+        t = np.array([0, 0, 450.0]) + rng.uniform(-15, 15, 3)
+        X = obj @ R.T + t
+        direct.append(cam.project(X)[0].astype(np.float32))
+        seen.append(cam.project(mirror.reflect(X))[0].astype(np.float32))
+    res = calib.calibrate_rig(direct, seen, obj, (1280, 720))
+    np.testing.assert_allclose(res["K"], K, rtol=1e-4, atol=0.05)
+    # The same plane, written with the normal toward the camera's side.
+    sign = np.sign(res["mirror_d"]) * np.sign(mirror.d)
+    np.testing.assert_allclose(sign * res["mirror_normal"], mirror.normal, atol=1e-5)
+    assert sign * res["mirror_d"] == pytest.approx(mirror.d, abs=1e-3)
+    virt = flipped_virtual_camera(cam, mirror)
+    np.testing.assert_allclose(res["mirror_flipped"]["R"], virt.R.tolist(), atol=1e-6)
+    assert res["rms_direct"] < 1e-3 and res["rms_mirror"] < 1e-3
+
+
+def test_calibration_needs_three_images(tmp_path):
+    img = np.full((100, 200), 128, np.uint8)
+    paths = []
+    for i in range(4):
+        p = tmp_path / f"blank_{i}.png"
+        cv2.imwrite(str(p), img)
+        paths.append(p)
+    with pytest.raises(ValueError, match=r"found in both views in only 0 of 4 images"):
+        calib.calibrate_images(paths, (9, 6), 6.0, 100)
+
+
+def test_normalization_recovers_and_is_invariant_to_rigid_motion(lip, rng):
+    from lipphys.mesh import LOWER_OUTER, UPPER_OUTER
+    from lipphys.speaker import euler_to_matrix
+
+    marks = lip.nodes[lip.markers] * 16.0
+    nose = np.array([0.0, 30.0, 20.0])
+    T = 5
+    base = np.concatenate([marks, nose[None]])[None].repeat(T, 0)
+    base[1:, :16] += rng.normal(scale=0.5, size=(T - 1, 16, 3))  # lips deform
+    R = euler_to_matrix(rng.uniform(-0.3, 0.3, (T, 3)))
+    t = rng.normal(scale=30, size=(T, 3))
+    moved = np.einsum("tij,tnj->tni", R, base) + t[:, None]
+    up_world = np.array([0.0, 1.0, 0.0])
+    a = normalize.normalize(base, lip.nodes[lip.markers], UPPER_OUTER, LOWER_OUTER,
+                            up=up_world)
+    # Give the moved data the same "up" in its own frame: the head pose is what is removed.
+    b = [normalize.normalize(moved[f:f + 1], lip.nodes[lip.markers], UPPER_OUTER, LOWER_OUTER,
+                             up=R[f] @ up_world)["head_R"][0] for f in range(T)]
+    for f in range(T):
+        np.testing.assert_allclose(b[f] @ R[f], a["head_R"][f], atol=1e-9)
+    # The reference frame is the model itself scaled by 16: recovered exactly.
+    np.testing.assert_allclose(a["fit_scale"], 16.0, rtol=1e-6)
+    np.testing.assert_allclose(a["markers"][0], lip.nodes[lip.markers], atol=1e-6)
+
+
+def test_similarity_fit_recovers_known_transform(rng):
+    from lipphys.speaker import euler_to_matrix
+
+    m = rng.normal(size=(16, 3))
+    R = euler_to_matrix(np.array([[0.2, -0.1, 0.3]]))[0]
+    s = np.array([17.0, 15.0, 12.0])
+    t = np.array([1.0, 2.0, -3.0])
+    d = (m * s) @ R.T + t
+    R_, s_, t_, rms = normalize.fit_similarity_per_axis(m, d)
+    np.testing.assert_allclose(R_, R, atol=1e-8)
+    np.testing.assert_allclose(s_, s, rtol=1e-8)
+    assert rms < 1e-8
+
+
+def dot_image(centre, size=(120, 160), radius=4.0):
+    yy, xx = np.mgrid[0:size[0], 0:size[1]]
+    # Anti-aliased disc by supersampling.
+    img = np.zeros(size)
+    for dy in np.linspace(-0.375, 0.375, 4):
+        for dx in np.linspace(-0.375, 0.375, 4):
+            img += np.hypot(xx + dx - centre[0], yy + dy - centre[1]) < radius
+    return (200.0 - 170.0 * img / 16).astype(np.float32)
+
+
+TRACK_CFG = {"template_radius": 7, "search_radius": 6, "reacquire_radius": 12,
+             "flow_window": 31, "min_score": 0.6, "max_jump_px": 6, "min_separation_px": 5,
+             "max_dot_offset": 2.0, "dot_contrast": 25}
+
+
+def test_tracking_follows_subpixel_path_and_flags_disappearance():
+    path = np.column_stack([60 + 1.37 * np.arange(20), 50 + 0.61 * np.arange(20)])
+    imgs = [dot_image(p) for p in path]
+    imgs += [np.full_like(imgs[0], 200.0)] * 3  # the dot disappears
+    uv, score, status = track.track_view(imgs, path[:1], TRACK_CFG)
+    err = np.linalg.norm(uv[:20, 0] - path, axis=1)
+    assert err.max() < 0.1
+    assert np.isnan(uv[20:, 0]).all()
+    assert (status[20:, 0] != track.OK).all()
+
+
+def test_corrections_override_and_bad_entries(tmp_path):
+    f = tmp_path / "corr.csv"
+    f.write_text("frame,view,point,u,v\n3,mirror,5,100.0,50.0\n4,direct,16,10,20\n")
+    corr = track.read_corrections(f, n_frames=10, width=1280)
+    uv = np.full((10, 17, 2, 2), np.nan)
+    status = np.zeros((10, 17, 2), np.int8)
+    track.apply_corrections(uv, status, corr)
+    np.testing.assert_allclose(uv[3, 5, 1], [1279 - 100.0, 50.0])  # flipped mirror coords
+    np.testing.assert_allclose(uv[4, 16, 0], [10, 20])
+    assert status[3, 5, 1] == track.CORRECTED
+    f.write_text("frame,view,point,u,v\n3,mirror,17,1,1\n")
+    with pytest.raises(ValueError, match=r"corr.csv, entry 2: point 17 does not exist"):
+        track.read_corrections(f, 10, 1280)
+
+
+def test_bad_video_errors(tmp_path):
+    bad = tmp_path / "broken.avi"
+    bad.write_bytes(b"not a video")
+    with pytest.raises(ValueError, match="broken.avi"):
+        track.read_video(bad, 150)
+    with pytest.raises(ValueError, match="does not exist"):
+        track.read_video(tmp_path / "missing.avi", 150)
+    from lipphys.render import write_video
+    frames = [np.zeros((32, 32, 3), np.uint8)] * 5
+    write_video(tmp_path / "short.avi", frames, 30, 90)
+    with pytest.raises(ValueError, match="has 5 frames, the config says 150"):
+        track.read_video(tmp_path / "short.avi", 150)
