@@ -81,6 +81,20 @@ def calibration_errors(cameras, scene):
     }
 
 
+def _similarity_aligned_error(est, true):
+    """RMS 3D error after the best uniform-scale similarity (Umeyama): separates the shape
+    error from the global scale that a focal-length error puts on every depth."""
+    ec, tc = est - est.mean(0), true - true.mean(0)
+    U, S, Vt = np.linalg.svd(tc.T @ ec)
+    D = np.diag([1, 1, np.sign(np.linalg.det(U @ Vt))])
+    R = U @ D @ Vt
+    scale = (S * np.diag(D)).sum() / (ec**2).sum()
+    aligned = scale * ec @ R.T + true.mean(0)
+    return {"rms_error_after_similarity_mm": float(np.sqrt(((aligned - true) ** 2).sum(1)
+                                                           .mean())),
+            "similarity_scale": float(scale)}
+
+
 def observation_diagnostics(truth, scene, tracks, cameras, points, normalized, model,
                             normalize_cfg):
     """Everything ``diagnostics.json`` reports (issue targets in the README)."""
@@ -97,6 +111,7 @@ def observation_diagnostics(truth, scene, tracks, cameras, points, normalized, m
         "calibration": calibration_errors(cameras, scene),
         "triangulation": {
             "rms_error_mm": float(np.sqrt(np.mean(err3d[finite] ** 2))),
+            **_similarity_aligned_error(points["xyz"][finite], true_cam[finite]),
             "worst_error_mm": float(err3d[finite].max()),
             "triangulated_fraction": float(finite.mean()),
             "median_gap_mm": float(np.nanmedian(points["gap"])),
