@@ -75,6 +75,7 @@ observe:
     reacquire_radius: 12     # px, search half-size for a mark that was lost
     flow_window: 31          # px, Lucas-Kanade window for the motion prediction
     min_score: 0.6           # normalized correlation below this = lost
+    recent_min_score: 0.8    # the mark's latest look may stand in for frame 0's, above this
     max_jump_px: 6           # px from the prediction beyond which a match is implausible
     min_separation_px: 5     # two tracks closer than this are one mark: the weaker yields
     max_dot_offset: 2.0      # px; a match farther than this from any detected ink dot is lost
@@ -85,6 +86,7 @@ observe:
   normalize:
     up: [0.0, -1.0, 0.0]     # global up in the direct camera's frame (image rows run down)
     reference_frame: 0       # frame the model is fitted to (paper: the first)
+    interpolate_pose: true   # head frame from neighbouring frames where a lip plane fails
 
 model:
   rest_frame: 0       # frame whose marks define the rest state (re-linearization point)

@@ -112,7 +112,32 @@ def fit_similarity_per_axis(model, data):
     return R, np.exp(sol.x[3:6]), sol.x[6:], rms
 
 
-def normalize(xyz, model_marks, upper, lower, up=(0.0, -1.0, 0.0), reference_frame=0):
+def interpolate_rotations(R, valid):
+    """Fill the rotations of invalid frames by spherical interpolation between the nearest
+    valid ones (held constant before the first and after the last).
+
+    Parameters
+    ----------
+    R : (T, 3, 3) ndarray
+    valid : (T,) bool ndarray
+
+    Returns
+    -------
+    (T, 3, 3) ndarray
+    """
+    from scipy.spatial.transform import Slerp
+
+    idx = np.flatnonzero(valid)
+    if len(idx) == 0:
+        return R
+    if len(idx) == 1:
+        return np.broadcast_to(R[idx[0]], R.shape).copy()
+    t = np.clip(np.arange(len(R)), idx[0], idx[-1])
+    return Slerp(idx, Rotation.from_matrix(R[idx]))(t).as_matrix()
+
+
+def normalize(xyz, model_marks, upper, lower, up=(0.0, -1.0, 0.0), reference_frame=0,
+              interpolate_pose=True):
     """Normalize the clip's 3D marks into model coordinates.
 
     Parameters
@@ -126,13 +151,18 @@ def normalize(xyz, model_marks, upper, lower, up=(0.0, -1.0, 0.0), reference_fra
         Global up in the data's frame (the direct camera's -y).
     reference_frame : int
         Frame the model is fitted to (the paper: the first).
+    interpolate_pose : bool
+        Where a lip plane cannot be fitted (too few outer marks tracked), take the head frame
+        from the neighbouring frames (head motion is slow and smooth) instead of dropping the
+        frame; such frames are listed in ``pose_interpolated``.
 
     Returns
     -------
     dict
         ``markers (T, 16, 3)`` in model coordinates; ``head_R (T, 3, 3)``, ``nose (T, 3)``
         (per-frame normalization); ``fit_R``, ``fit_scale``, ``fit_t`` (model -> normalized
-        frame); ``fit_rms`` (normalized units, mm); ``valid (T,)``.
+        frame); ``fit_rms`` (normalized units, mm); ``valid (T,)``,
+        ``pose_interpolated (T,)``.
     """
     xyz = np.asarray(xyz, float)
     up = np.asarray(up, float)
@@ -141,9 +171,14 @@ def normalize(xyz, model_marks, upper, lower, up=(0.0, -1.0, 0.0), reference_fra
     lips = xyz[:, :16] - nose[:, None]
     side = np.sign(np.round(model_marks[:, 0], 9))
     head_R = np.array([head_frame(lips[f], upper, lower, side, up) for f in range(T)])
+    has_pose = np.isfinite(head_R).all(axis=(1, 2))
+    interpolated = np.zeros(T, dtype=bool)
+    if interpolate_pose and has_pose.any() and not has_pose.all():
+        head_R = interpolate_rotations(head_R, has_pose)
+        interpolated = ~has_pose
     local = np.einsum("tij,tnj->tni", head_R, lips)
     valid = np.isfinite(head_R).all(axis=(1, 2)) & np.isfinite(nose).all(axis=1)
-    if not valid[reference_frame]:
+    if not valid[reference_frame] or interpolated[reference_frame]:
         raise ValueError(f"frame {reference_frame} cannot be normalized (nose or lip planes "
                          f"missing); choose another normalize.reference_frame")
     R, s, t, rms = fit_similarity_per_axis(model_marks, local[reference_frame])
@@ -151,4 +186,5 @@ def normalize(xyz, model_marks, upper, lower, up=(0.0, -1.0, 0.0), reference_fra
     markers = ((local - t) @ R) / s
     markers[~valid] = np.nan
     return {"markers": markers, "head_R": head_R, "nose": nose, "fit_R": R, "fit_scale": s,
-            "fit_t": t, "fit_rms": np.float64(rms), "valid": valid}
+            "fit_t": t, "fit_rms": np.float64(rms), "valid": valid,
+            "pose_interpolated": interpolated}

@@ -77,7 +77,8 @@ def read_video(path, n_frames=None):
     return np.stack(frames[:n_frames] if n_frames else frames)
 
 
-def find_dots(img, n_dots=None, min_area=6, max_area=400, contrast=25.0, size_px=15):
+def find_dots(img, n_dots=None, min_area=6, max_area=400, contrast=25.0, size_px=15,
+              max_aspect=3.5, return_area=False):
     """Dark round blobs (ink dots) in a view image.
 
     Candidates are connected regions of the black top-hat (dark features smaller than a
@@ -93,10 +94,9 @@ def find_dots(img, n_dots=None, min_area=6, max_area=400, contrast=25.0, size_px
     Returns
     -------
     (K, 2) ndarray
-        Darkness-weighted centroids.
+        Dot centres; with ``return_area`` (K, 3), the third column the area in px.
     """
-    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size_px, size_px))
-    ink = cv2.morphologyEx(cv2.GaussianBlur(img, (0, 0), 0.7), cv2.MORPH_BLACKHAT, disc)
+    ink = ink_map(img, size_px)
     mask = (ink > contrast).astype(np.uint8)
     n, labels, stats, _ = cv2.connectedComponentsWithStats(mask, connectivity=8)
     found = []
@@ -104,19 +104,28 @@ def find_dots(img, n_dots=None, min_area=6, max_area=400, contrast=25.0, size_px
         x, y, w, h, area = stats[k]
         if not min_area <= area <= max_area:
             continue
-        if max(w, h) > 3.5 * min(w, h) or area < 0.4 * w * h:  # streaks, edges, rings
+        if max(w, h) > max_aspect * min(w, h) or area < 0.4 * w * h:  # streaks, edges, rings
             continue
         sl = np.s_[y:y + h, x:x + w]
         wgt = ink[sl] * (labels[sl] == k)
         yy, xx = np.mgrid[y:y + h, x:x + w]
-        found.append(((wgt * xx).sum() / wgt.sum(), (wgt * yy).sum() / wgt.sum(), wgt.sum()))
-    found = np.array(found).reshape(-1, 3)
+        found.append(((wgt * xx).sum() / wgt.sum(), (wgt * yy).sum() / wgt.sum(), wgt.sum(),
+                      area))
+    found = np.array(found).reshape(-1, 4)
     if n_dots is not None:
         found = found[np.argsort(-found[:, 2])[:n_dots]]
     # A dot that touches another dark feature (the mouth corner) drags its region's centroid:
     # move each to the peak of the blurred top-hat nearby, where the dot itself is darkest.
     peak_map = cv2.GaussianBlur(ink, (0, 0), 1.5)
-    return np.array([_local_peak(peak_map, p, 4) for p in found[:, :2]]).reshape(-1, 2)
+    centres = np.array([_local_peak(peak_map, p, 4) for p in found[:, :2]]).reshape(-1, 2)
+    return np.column_stack([centres, found[:, 3]]) if return_area else centres
+
+
+def ink_map(img, size_px=15):
+    """Black top-hat of a view image: how much darker than its surroundings each pixel is,
+    for features smaller than a ``size_px`` disc (ink dots), (H, W) float32."""
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size_px, size_px))
+    return cv2.morphologyEx(cv2.GaussianBlur(img, (0, 0), 0.7), cv2.MORPH_BLACKHAT, disc)
 
 
 def _local_peak(img, uv, radius):
@@ -243,7 +252,7 @@ def match(img, template, centre, search):
     return np.array([x0 + loc[0] + dx + r, y0 + loc[1] + dy + r]), float(best)
 
 
-def track_view(images, start, cfg, progress=None):
+def track_view(images, start, cfg, progress=None, dot_size_px=15):
     """Track the marks of one view through a clip.
 
     The motion prediction for each frame is pyramidal Lucas-Kanade optical flow of the lip
@@ -260,9 +269,13 @@ def track_view(images, start, cfg, progress=None):
         Positions in the first frame.
     cfg : dict
         ``template_radius``, ``search_radius``, ``reacquire_radius``, ``flow_window``,
-        ``min_separation_px``, ``max_dot_offset`` (px), ``min_score``, ``max_jump_px``.
+        ``min_separation_px``, ``max_dot_offset`` (px), ``min_score``, ``recent_min_score``,
+        ``max_jump_px``, ``dot_contrast``.
     progress : callable, optional
         Called with the frame index.
+    dot_size_px : int
+        Top-hat disc of the per-frame dot check: a little larger than the view's dots, small
+        enough to separate a dot from the mouth corner it touches.
 
     Returns
     -------
@@ -278,6 +291,7 @@ def track_view(images, start, cfg, progress=None):
     status = np.zeros((T, P), dtype=np.int8)
     uv[0], score[0] = start, 1.0
     templates = [cut_template(images[0], p, r) for p in start]
+    recent = [None] * P  # latest accepted appearance of each mark
     last = np.array(start, dtype=float)  # last position (measured, or predicted while lost)
     lost = np.zeros(P, dtype=bool)
     win = int(cfg["flow_window"])
@@ -301,7 +315,8 @@ def track_view(images, start, cfg, progress=None):
         # is on the occluder, the mouth or shading, not on the mark.
         lo = np.floor(np.nanmin(pred, axis=0) - 40).astype(int).clip(0)
         hi = np.ceil(np.nanmax(pred, axis=0) + 40).astype(int)
-        dots = find_dots(images[t][lo[1]:hi[1], lo[0]:hi[0]], contrast=cfg["dot_contrast"]) + lo
+        dots = find_dots(images[t][lo[1]:hi[1], lo[0]:hi[0]], contrast=cfg["dot_contrast"],
+                         size_px=dot_size_px) + lo
         for p in np.flatnonzero(lost):
             nb = [q for q in neighbours[p] if np.isfinite(uv[t - 1, q]).all()
                   and np.isfinite(uv[seen_at[p], q]).all()]
@@ -311,6 +326,12 @@ def track_view(images, start, cfg, progress=None):
         for p in range(P):
             search = cfg["reacquire_radius"] if lost[p] else cfg["search_radius"]
             pos, s = match(images[t], templates[p], pred[p], int(search))
+            if s < cfg["min_score"] and recent[p] is not None:
+                # The mark's look has changed (foreshortening): its latest appearance, held to
+                # a stricter score, bridges until the first-frame template fits again.
+                pos2, s2 = match(images[t], recent[p], pred[p], int(search))
+                if s2 >= cfg["recent_min_score"]:
+                    pos, s = pos2, s2
             score[t, p] = s
             if not np.isfinite(pos).all() or s < cfg["min_score"]:
                 status[t, p], lost[p] = LOST, True
@@ -328,6 +349,7 @@ def track_view(images, start, cfg, progress=None):
             lost[p] = False
             last[p] = uv[t, p] = pos
             seen_at[p] = t
+            recent[p] = cut_template(images[t], pos, r)
         # Two marks never share a place: a match that lands on another mark's position is
         # that mark, found again by the wrong track. The track that was not continuous
         # (re-acquired) or scored lower gives way.
@@ -424,17 +446,24 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
     status = np.zeros((T, N_POINTS, 2), dtype=np.int8)
     for v in range(2):
         imgs = [pair[v] for pair in views]
-        dots = find_dots(imgs[0], n_dots=2 * N_POINTS, contrast=cfg["dot_contrast"])
-        # Drop what the filled-in other half makes at the view boundary.
+        # Detect and label twice: the first pass measures this view's dot size, the second
+        # uses a top-hat matched to it (separates dots from the mouth corner they touch).
         edge = split if v == 0 else frames.shape[2] - 1 - split
-        dots = dots[np.abs(dots[:, 0] - edge) > 12]
-        try:
-            start = label_dots(dots, model_marks)
-        except ValueError as err:
-            raise ValueError(f"first frame, {VIEWS[v]} view: {err}; the marks must all be "
-                             f"visible in frame 0 (or give their positions in the "
-                             f"corrections file)") from err
-        u, s, st = track_view(imgs, start, cfg,
+        size = 15
+        for _ in range(2):
+            cand = find_dots(imgs[0], n_dots=2 * N_POINTS, contrast=cfg["dot_contrast"],
+                             size_px=size, return_area=True)
+            cand = cand[np.abs(cand[:, 0] - edge) > 12]  # artefacts of the filled-in half
+            try:
+                start = label_dots(cand[:, :2], model_marks)
+            except ValueError as err:
+                raise ValueError(f"first frame, {VIEWS[v]} view: {err}; the marks must all "
+                                 f"be visible in frame 0") from err
+            rows = [int(np.argmin(np.linalg.norm(cand[:, :2] - p, axis=1))) for p in start]
+            diameter = 2 * np.sqrt(np.median(cand[rows, 2]) / np.pi)
+            size = int(round(1.6 * diameter)) | 1
+        log.info("%s view: ink dots about %.1f px across", VIEWS[v], diameter)
+        u, s, st = track_view(imgs, start, cfg, dot_size_px=size,
                               progress=(lambda t, v=v: progress(v, t)) if progress else None)
         uv[:, :, v], score[:, :, v], status[:, :, v] = u, s, st
     apply_corrections(uv, status, corrections)

@@ -176,13 +176,14 @@ properties:
       track:
         type: object
         additionalProperties: false
-        required: [template_radius, search_radius, reacquire_radius, flow_window, min_score, max_jump_px, min_separation_px, max_dot_offset, dot_contrast]
+        required: [template_radius, search_radius, reacquire_radius, flow_window, min_score, recent_min_score, max_jump_px, min_separation_px, max_dot_offset, dot_contrast]
         properties:
           template_radius: {description: "template half-size [px]", type: integer, minimum: 2, maximum: 50}
           search_radius: {description: "search half-size around the prediction [px]", type: number, minimum: 1, maximum: 200}
           reacquire_radius: {description: "search half-size for a lost mark [px]", type: number, minimum: 1, maximum: 300}
           flow_window: {description: "Lucas-Kanade window [px, odd]", type: integer, minimum: 5, maximum: 101}
           min_score: {description: "normalized-correlation acceptance [-1..1]", type: number, minimum: -1, maximum: 1}
+          recent_min_score: {description: "acceptance of the latest-appearance template [-1..1]", type: number, minimum: -1, maximum: 1}
           max_jump_px: {description: "largest plausible distance from the prediction [px]", type: number, exclusiveMinimum: 0}
           min_separation_px: {description: "tracks closer than this are one mark [px]", type: number, minimum: 0}
           max_dot_offset: {description: "largest distance of a match from a detected ink dot [px]", type: number, exclusiveMinimum: 0}
@@ -197,7 +198,7 @@ properties:
       normalize:
         type: object
         additionalProperties: false
-        required: [up, reference_frame]
+        required: [up, reference_frame, interpolate_pose]
         properties:
           up:
             description: "global up in the direct camera's frame [unit vector]"
@@ -206,6 +207,7 @@ properties:
             minItems: 3
             maxItems: 3
           reference_frame: {description: "frame the model is fitted to [index]", type: integer, minimum: 0}
+          interpolate_pose: {description: "interpolate the head frame where a lip plane cannot be fitted [bool]", type: boolean}
   model:
     description: Rest state, training and reconstruction (paper sections 4-5).
     type: object
