@@ -148,7 +148,8 @@ def dot_image(centre, size=(120, 160), radius=4.0):
 
 
 TRACK_CFG = {"template_radius": 7, "search_radius": 6, "reacquire_radius": 12,
-             "flow_window": 31, "min_score": 0.6, "recent_min_score": 0.8, "max_jump_px": 6, "min_separation_px": 5,
+             "flow_window": 31, "min_score": 0.6, "recent_min_score": 0.8, "max_jump_px": 6,
+             "min_separation_px": 5,
              "max_dot_offset": 2.0, "dot_contrast": 25}
 
 
