@@ -9,6 +9,7 @@ CORES ?= all
 
 all: $(STAMP)
 	$(BIN)/snakemake --cores $(CORES)
+	@echo "The book: $(CURDIR)/results/book/html/index.html"
 
 $(STAMP): requirements.txt pyproject.toml
 	test -x $(BIN)/python || $(PYTHON) -m venv $(VENV)

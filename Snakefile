@@ -1,4 +1,6 @@
 # lipphys: the whole experiment as one DAG. Rules live in workflow/rules/ by stage.
+import glob
+
 from lipphys.config import complete_config, validate_config
 
 configfile: "config.yaml"
@@ -13,6 +15,7 @@ include: "workflow/rules/model.smk"
 include: "workflow/rules/synth.smk"
 include: "workflow/rules/observe.smk"
 include: "workflow/rules/learn.smk"
+include: "workflow/rules/book.smk"
 
 
 rule all:
@@ -21,3 +24,4 @@ rule all:
         rules.render.output,
         rules.diagnostics.output,
         rules.evaluate.output,
+        rules.book.output,

@@ -1,0 +1,86 @@
+"""Build the executable book: copy the sources and figures, record the rule graph, run
+Jupyter Book 1.x with warnings as errors, and place the HTML under ``results/book/html``."""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from pathlib import Path
+
+
+def build_book(book_dir, results_dir, out_dir, snakefile=None, config=None, log=None):
+    """Build the book from ``book_dir`` against ``results_dir`` into ``out_dir/html``.
+
+    Raises
+    ------
+    RuntimeError
+        If Jupyter Book reports an error or a warning (a notebook cell that fails included),
+        with the tail of its output.
+    """
+    book_dir, results_dir, out_dir = (Path(p).resolve() for p in (book_dir, results_dir,
+                                                                  out_dir))
+    src = out_dir / "src"
+    if src.exists():
+        shutil.rmtree(src)
+    shutil.copytree(book_dir, src)
+    shutil.copytree(results_dir / "figures", src / "figures")
+    if config is not None:
+        import yaml
+
+        (src / "config_used.yaml").write_text(yaml.safe_dump(dict(config), sort_keys=False))
+    if snakefile is not None:
+        graph = subprocess.run(
+            [str(Path(sys.executable).with_name("snakemake")), "--snakefile", str(snakefile),
+             "--directory", str(results_dir.parent), "--rulegraph", "--nolock", "--quiet"],
+            capture_output=True, text=True)
+        (src / "rulegraph.dot").write_text(graph.stdout if graph.returncode == 0 else "")
+    env = dict(os.environ, LIPPHYS_RESULTS=str(results_dir), PYDEVD_DISABLE_FILE_VALIDATION="1")
+    jb = Path(sys.executable).with_name("jupyter-book")
+    res = subprocess.run([str(jb), "build", str(src), "--path-output", str(out_dir / "build"),
+                          "-W", "-n", "--keep-going"], capture_output=True, text=True, env=env)
+    if log is not None:
+        log.info("%s", res.stdout[-3000:])
+    if res.returncode != 0:
+        raise RuntimeError(f"jupyter-book failed ({res.returncode}):\n{res.stdout[-4000:]}\n"
+                           f"{res.stderr[-2000:]}")
+    html = out_dir / "html"
+    if html.exists():
+        shutil.rmtree(html)
+    shutil.copytree(out_dir / "build" / "_build" / "html", html)
+    return html / "index.html"
+
+
+def results_dir():
+    """The results folder the notebooks read (set by ``build_book``)."""
+    return Path(os.environ.get("LIPPHYS_RESULTS", "results"))
+
+
+def load(name):
+    """A results file for the notebooks: ``.json`` as dict, ``.npz`` as dict of arrays."""
+    from lipphys.io import load_json, load_npz
+
+    path = results_dir() / name
+    return load_json(path) if path.suffix == ".json" else load_npz(path)
+
+
+def rule_layers(dot_text):
+    """Rules and edges from Snakemake's ``--rulegraph`` DOT text, with a layer per rule
+    (longest path from a source), for drawing the DAG without Graphviz.
+
+    Returns
+    -------
+    names : dict id -> rule name
+    edges : list of (id, id)
+    layer : dict id -> int
+    """
+    import re
+
+    names = dict(re.findall(r"^\s*(\d+)\[label = \"([^\"]+)\"", dot_text, re.M))
+    edges = re.findall(r"^\s*(\d+) -> (\d+)", dot_text, re.M)
+    layer = {n: 0 for n in names}
+    for _ in range(len(names)):
+        for a, b in edges:
+            layer[b] = max(layer[b], layer[a] + 1)
+    return names, edges, layer

@@ -1,0 +1,371 @@
+"""The paper's figures 1-9, regenerated from ``results/``, and what the paper could not show.
+
+One function per figure; each takes the loaded arrays and an output path and writes a PNG.
+3D surfaces are rendered off screen with pyvista, plots and schematics with matplotlib.
+``FIGURES`` maps each file name to the function that makes it (the rule makes all of them).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lipphys import mesh
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _mesh_screenshot(meshes, path, camera=((1.5, 1.2, 7.5), (0, 0, -0.6), (0, 1, 0)),
+                     size=(900, 700), shape=None, titles=None):
+    """Render one or more (nodes, faces, scalars or None) panels side by side."""
+    import pyvista as pv
+
+    shape = shape or (1, len(meshes))
+    pl = pv.Plotter(off_screen=True, window_size=size, shape=shape)
+    for i, (nodes, faces, scalars) in enumerate(meshes):
+        pl.subplot(*np.unravel_index(i, shape))
+        poly = mesh.to_polydata(nodes, faces)
+        if scalars is None:
+            pl.add_mesh(poly, color="#c8646a", show_edges=True, edge_color="#5a2a2e",
+                        smooth_shading=False)
+        else:
+            poly.point_data["value"] = scalars
+            pl.add_mesh(poly, scalars="value", cmap="coolwarm", show_edges=True,
+                        edge_color="#444444", show_scalar_bar=False)
+        if titles:
+            pl.add_text(titles[i], font_size=11, position="upper_edge")
+        pl.camera_position = list(camera)
+    pl.screenshot(str(path))
+    pl.close()
+
+
+def fig1_initial_shape(model, path):
+    """Figure 1: the initial lip mesh, front and side."""
+    import pyvista as pv
+
+    nodes, faces = model["nodes"], model["faces"]
+    pl = pv.Plotter(off_screen=True, window_size=(1200, 560), shape=(1, 2))
+    for i, cam in enumerate([((1.2, 0.8, 8.0), (0, 0, -0.5), (0, 1, 0)),
+                             ((9.0, 2.0, -1.5), (0, 0, -1.5), (0, 1, 0))]):
+        pl.subplot(0, i)
+        pl.add_text(("front", "side")[i], font_size=11, position="upper_edge")
+        poly = mesh.to_polydata(nodes, faces)
+        poly.cell_data["region"] = model["face_region"]
+        pl.add_mesh(poly, scalars="region", cmap=["#c8646a", "#8e3b46", "#e9c46a"],
+                    show_edges=True, show_scalar_bar=False)
+        pl.add_points(nodes[model["markers"]], color="black", point_size=10,
+                      render_points_as_spheres=True)
+        pl.add_points(nodes[model["fixed"]], color="blue", point_size=12,
+                      render_points_as_spheres=True)
+        pl.camera_position = list(cam)
+    pl.screenshot(str(path))
+    pl.close()
+
+
+def fig2_marked_points(frame, tracks, path, split):
+    """Figure 2: the marks on the face (first frame, direct view) with their numbers."""
+    plt = _plt()
+    uv = tracks["uv"][0, :, 0]
+    lo = np.floor(np.nanmin(uv, 0) - 40).astype(int).clip(0)
+    hi = np.ceil(np.nanmax(uv, 0) + 40).astype(int)
+    fig, ax = plt.subplots(figsize=(7, 5))
+    ax.imshow(frame[lo[1]:hi[1], lo[0]:hi[0]], cmap="gray" if frame.ndim == 2 else None)
+    for i, (u, v) in enumerate(uv):
+        ax.annotate(str(i + 1) if i < 16 else "nose", (u - lo[0], v - lo[1]), color="yellow",
+                    fontsize=9, xytext=(4, -6), textcoords="offset points")
+    ax.scatter(uv[:, 0] - lo[0], uv[:, 1] - lo[1], s=14, facecolors="none", edgecolors="c")
+    ax.set_axis_off()
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def fig3_setup(scene, truth, path):
+    """Figure 3: camera, mirror, virtual camera and the face (top view and 3D)."""
+    from lipphys.scene import Camera, Mirror
+
+    plt = _plt()
+    cam = Camera.from_dict(scene["camera"])
+    virt = Camera.from_dict(scene["virtual_camera_flipped"])
+    m = scene["mirror"]
+    mirror = Mirror(np.array(m["normal"]), m["d"], np.array(m["centre"]),
+                    np.array(m["half_size"]))
+    corners = mirror.corners()
+    face = truth["nodes"][0, : mesh.N_LIP_NODES]
+    fig, ax = plt.subplots(figsize=(7, 6))
+    ax.plot(*corners[[0, 1], :][:, [0, 2]].T, color="steelblue", lw=4, label="mirror")
+    ax.scatter(face[:, 0], face[:, 2], s=3, color="#c8646a", label="lips")
+    for c, name, col in ((cam, "camera", "k"), (virt, "virtual camera", "gray")):
+        ax.scatter(*c.centre[[0, 2]], color=col, s=60)
+        ax.annotate(name, c.centre[[0, 2]], xytext=(6, 6), textcoords="offset points")
+        ax.plot(*np.stack([c.centre, face.mean(0)])[:, [0, 2]].T, color=col, ls="--", lw=1)
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("z [mm]")
+    ax.set_aspect("equal")
+    ax.legend(loc="lower right")
+    ax.set_title("top view of the rig")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def fig4_rays(cameras, points, tracks, path, frame=0, mark=2):
+    """Figure 4: the two projective rays of one mark meeting at its 3D point."""
+    from lipphys.triangulate import pixel_rays
+
+    plt = _plt()
+    X = points["xyz"][frame, mark]
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    for key, view, col in (("direct", 0, "k"), ("mirror_flipped", 1, "gray")):
+        c, d = pixel_rays(cameras[key], tracks["uv"][frame, mark, view][None])
+        end = c + d[0] * np.linalg.norm(X - c) * 1.15
+        ax.plot(*np.stack([c, end]).T, color=col, label=f"ray from {key.split('_')[0]} COP")
+        ax.scatter(*c, color=col, s=40)
+    ax.scatter(*X, color="red", s=50, label="3D point (closest approach)")
+    ax.legend(loc="upper left")
+    ax.set_xlabel("x [mm]")
+    ax.set_ylabel("y [mm]")
+    ax.set_zlabel("z [mm]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def fig5_frame_and_points(frame_img, points, path, frame=0):
+    """Figure 5: an input frame and its reconstructed 3D points (turned to show depth)."""
+    plt = _plt()
+    fig = plt.figure(figsize=(12, 4.5))
+    ax = fig.add_subplot(1, 2, 1)
+    ax.imshow(frame_img)
+    ax.set_axis_off()
+    ax.set_title(f"frame {frame}: mirror view (left), direct view (right)")
+    ax3 = fig.add_subplot(1, 2, 2, projection="3d")
+    X = points["xyz"][frame]
+    ax3.scatter(X[:16, 0], X[:16, 2], -X[:16, 1], color="#c8646a")
+    ax3.scatter(X[16, 0], X[16, 2], -X[16, 1], color="k", marker="^")
+    ax3.set_xlabel("x")
+    ax3.set_ylabel("depth")
+    ax3.set_zlabel("up")
+    ax3.view_init(elev=20, azim=-35)
+    ax3.set_title("reconstructed 3D points (mm, camera frame)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig6_normalization(points, normalized, model, path, frame=0):
+    """Figure 6: the planes fitted to the outer upper and lower marks and the head axes."""
+    from lipphys.normalize import fit_plane
+
+    plt = _plt()
+    X = points["xyz"][frame, :16] - points["xyz"][frame, 16]
+    fig = plt.figure(figsize=(7, 6))
+    ax = fig.add_subplot(projection="3d")
+    for idx, col in ((model["upper_outer"], "tab:orange"), (model["lower_outer"], "tab:blue")):
+        n, c = fit_plane(X[idx])
+        if not np.isfinite(n).all():
+            continue
+        a = np.cross(n, [0, 0, 1.0])
+        a /= np.linalg.norm(a)
+        b = np.cross(n, a)
+        s = np.linspace(-20, 20, 2)
+        g1, g2 = np.meshgrid(s, s)
+        P = c + g1[..., None] * a + g2[..., None] * b
+        ax.plot_surface(P[..., 0], P[..., 1], P[..., 2], alpha=0.25, color=col)
+        ax.scatter(*X[idx].T, color=col)
+    R = normalized["head_R"][frame]
+    o = np.nanmean(X, 0)
+    for row, name in zip(R, "xyz", strict=True):
+        ax.quiver(*o, *(15 * row), color="k")
+        ax.text(*(o + 17 * row), name)
+    ax.set_title("normalization planes and axes (nose subtracted, mm)")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def fig7_rest_state(model, rest, path):
+    """Figure 7: the initial model and its deformation to the rest state."""
+    move = np.linalg.norm((rest["nodes"] - model["nodes"]), axis=1)
+    _mesh_screenshot([(model["nodes"], model["faces"], None),
+                      (rest["nodes"], rest["faces"], move)], path, size=(1200, 520),
+                     titles=["initial", "rest state (colour: displacement)"])
+
+
+def fig8_deformed(frames, disp, rest, path, picks):
+    """Figure 8: two video frames with the model deformed to them (model coordinates)."""
+    import pyvista as pv
+
+    plt = _plt()
+    imgs = []
+    for f in picks:
+        nodes = rest["nodes"] + disp["U"][f].reshape(-1, 3)
+        pl = pv.Plotter(off_screen=True, window_size=(560, 440))
+        pl.add_mesh(mesh.to_polydata(nodes, rest["faces"]), color="#c8646a", show_edges=True)
+        pl.camera_position = [(1.5, 1.2, 7.5), (0, 0, -0.6), (0, 1, 0)]
+        imgs.append(pl.screenshot(return_img=True))
+        pl.close()
+    fig, axes = plt.subplots(2, len(picks), figsize=(5 * len(picks), 7))
+    for j, f in enumerate(picks):
+        axes[0, j].imshow(frames[j])
+        axes[0, j].set_title(f"frame {f}")
+        axes[1, j].imshow(imgs[j])
+        for a in axes[:, j]:
+            a.set_axis_off()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig9_modes(modes, rest, path, n_show=3):
+    """Figure 9: the mean displacement and the first modes (each at +2 standard deviations,
+    colour: displacement length)."""
+    panels, titles = [], []
+    base = rest["nodes"]
+    mean = modes["mean"].reshape(-1, 3)
+    panels.append((base + mean, rest["faces"], np.linalg.norm(mean, axis=1)))
+    titles.append("mean displacement")
+    for k in range(n_show):
+        d = 2 * np.sqrt(modes["eigenvalues"][k]) * modes["modes"][:, k].reshape(-1, 3)
+        panels.append((base + mean + d, rest["faces"], np.linalg.norm(d, axis=1)))
+        titles.append(f"mode {k + 1} (+2 sd)")
+    _mesh_screenshot(panels, path, size=(1200, 900), shape=(2, 2), titles=titles)
+
+
+def fig_tracking_error(tracks, truth, scene, path):
+    """Tracking error against the true projections per frame (not in the paper)."""
+    from lipphys.evaluate import true_track_pixels
+
+    plt = _plt()
+    err = np.linalg.norm(tracks["uv"] - true_track_pixels(truth, scene), axis=-1)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
+    for v, name in enumerate(("direct", "mirror")):
+        e = np.where(truth["occluded"][:, :, v], np.nan, err[:, :, v])
+        axes[v].plot(e, lw=0.8, alpha=0.7)
+        axes[v].set_title(f"{name} view")
+        axes[v].set_xlabel("frame")
+    axes[0].set_ylabel("tracking error [px]")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig_triangulation_error(points, truth, scene, path):
+    """3D error of the triangulated marks against the truth (not in the paper)."""
+    from lipphys.evaluate import true_points_camera_frame
+
+    plt = _plt()
+    err = np.linalg.norm(points["xyz"] - true_points_camera_frame(truth, scene), axis=-1)
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    ax.hist(err[np.isfinite(err)], bins=40, color="#8e3b46")
+    ax.set_xlabel("3D error [mm]")
+    ax.set_ylabel("point-frames")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig_spectrum(disp, path, n_modes):
+    """Eigenvalue spectrum of the training displacements with cumulative variance."""
+    from lipphys.modes import sample_covariance
+
+    plt = _plt()
+    w = np.sort(np.linalg.eigvalsh(sample_covariance(disp["U"][disp["train"]])))[::-1]
+    w = np.clip(w, 0, None)[:40]
+    total = np.clip(np.linalg.eigvalsh(sample_covariance(disp["U"][disp["train"]])), 0,
+                    None).sum()
+    fig, ax = plt.subplots(figsize=(7, 3.8))
+    ax.semilogy(np.arange(1, len(w) + 1), w, "o-", ms=3)
+    ax.axvline(n_modes + 0.5, color="gray", ls="--")
+    ax2 = ax.twinx()
+    ax2.plot(np.arange(1, len(w) + 1), np.cumsum(w) / total, color="tab:orange")
+    ax.set_xlabel("mode")
+    ax.set_ylabel("eigenvalue")
+    ax2.set_ylabel("cumulative variance")
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def fig_table1(metrics, path):
+    """Table 1 as bars: ours, ours against the true lips, the paper's (log scale)."""
+    from lipphys.paper import CASES
+
+    plt = _plt()
+    cases = list(CASES)
+    fig, axes = plt.subplots(1, 2, figsize=(11, 3.8), sharey=True)
+    for ax, kind in zip(axes, ("modes", "full"), strict=True):
+        x = np.arange(len(cases))
+        for k, (src, label) in enumerate(((metrics["table1"], "ours"),
+                                          (metrics["table1_vs_truth"], "ours vs truth"),
+                                          (metrics["paper"]["table1"], "paper"))):
+            ax.bar(x + 0.27 * (k - 1), [src[c][kind] for c in cases], 0.27, label=label)
+        ax.set_xticks(x, [CASES[c] for c in cases])
+        ax.set_yscale("log")
+        ax.set_title("first 10 modes" if kind == "modes" else "full covariance")
+    axes[0].set_ylabel("MSE per DOF (model units)")
+    axes[0].legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+#: file name -> the function that makes it (the book's appendix lists this map).
+FIGURES = {
+    "fig1_initial_shape.png": "fig1_initial_shape",
+    "fig2_marked_points.png": "fig2_marked_points",
+    "fig3_setup.png": "fig3_setup",
+    "fig4_rays.png": "fig4_rays",
+    "fig5_frame_and_points.png": "fig5_frame_and_points",
+    "fig6_normalization.png": "fig6_normalization",
+    "fig7_rest_state.png": "fig7_rest_state",
+    "fig8_deformed.png": "fig8_deformed",
+    "fig9_modes.png": "fig9_modes",
+    "fig_tracking_error.png": "fig_tracking_error",
+    "fig_triangulation_error.png": "fig_triangulation_error",
+    "fig_spectrum.png": "fig_spectrum",
+    "fig_table1.png": "fig_table1",
+}
+
+
+def make_all(out_dir, model, rest, truth, scene, tracks, cameras, points, normalized, disp,
+             modes, metrics, video, split, n_modes):
+    """Write every figure of ``CAPTIONS`` into ``out_dir``."""
+    from pathlib import Path
+
+    import cv2
+
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    cap = cv2.VideoCapture(str(video))
+    frames = []
+    while True:
+        ok, bgr = cap.read()
+        if not ok:
+            break
+        frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+    U = np.nan_to_num(disp["U"])
+    # The most deformed frame and the most protruded one (rounding).
+    picks = [int(np.argmax(np.abs(U).mean(axis=1))), int(np.argmax(U[:, 2::3].mean(axis=1)))]
+    if picks[0] == picks[1]:
+        picks[1] = len(U) // 2
+    fig1_initial_shape(model, out / "fig1_initial_shape.png")
+    fig2_marked_points(frames[0], tracks, out / "fig2_marked_points.png", split)
+    fig3_setup(scene, truth, out / "fig3_setup.png")
+    fig4_rays(cameras, points, tracks, out / "fig4_rays.png")
+    fig5_frame_and_points(frames[0], points, out / "fig5_frame_and_points.png")
+    fig6_normalization(points, normalized, model, out / "fig6_normalization.png")
+    fig7_rest_state(model, rest, out / "fig7_rest_state.png")
+    fig8_deformed([frames[f] for f in picks], disp, rest, out / "fig8_deformed.png", picks)
+    fig9_modes(modes, rest, out / "fig9_modes.png")
+    fig_tracking_error(tracks, truth, scene, out / "fig_tracking_error.png")
+    fig_triangulation_error(points, truth, scene, out / "fig_triangulation_error.png")
+    fig_spectrum(disp, out / "fig_spectrum.png", n_modes)
+    fig_table1(metrics, out / "fig_table1.png")

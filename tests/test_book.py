@@ -1,0 +1,106 @@
+"""The executable book as the DAG built it (and a real browser opening it offline)."""
+
+import html as htmlmod
+import os
+import re
+import shutil
+import subprocess
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lipphys.book import build_book
+from lipphys.figures import FIGURES
+from lipphys.io import load_json
+
+REPO = Path(__file__).resolve().parent.parent
+
+
+@pytest.fixture(scope="module")
+def html_dir(pipeline):
+    d = pipeline / "results/book/html"
+    assert (d / "index.html").is_file()
+    return d
+
+
+def test_every_figure_exists_is_referenced_and_shown(pipeline, html_dir):
+    sources = "".join(p.read_text() for p in (REPO / "book").glob("*.md"))
+    pages = "".join(p.read_text() for p in html_dir.glob("*.html"))
+    for name in FIGURES:
+        assert (pipeline / "results/figures" / name).stat().st_size > 10_000, name
+        assert f"figures/{name}" in sources, f"{name} is not referenced by the book"
+        assert (html_dir / "_images" / name).is_file(), f"{name} missing from the HTML"
+        assert f"_images/{name}" in pages, f"{name} not shown on any page"
+
+
+def test_table1_in_html_equals_metrics(pipeline, html_dir):
+    metrics = load_json(pipeline / "results/metrics/metrics.json")
+    page = (html_dir / "results.html").read_text()
+    table = re.search(r"<table id='table1'.*?</table>", htmlmod.unescape(page), re.S)
+    assert table, "Table 1 not found on the results page"
+    for case in ("xyz8", "yz", "xy"):
+        row = re.search(rf"<tr data-case='{case}'>(.*?)</tr>", table.group(0), re.S).group(1)
+        cells = [float(c) for c in re.findall(r"<td>([^<]+)</td>", row)]
+        ours, truth = metrics["table1"][case], metrics["table1_vs_truth"][case]
+        paper = metrics["paper"]["table1"][case]
+        expected = [ours["modes"], ours["full"], paper["modes"], paper["full"],
+                    truth["modes"], truth["full"]]
+        np.testing.assert_allclose(cells, [float(f"{v:.3e}") for v in expected], rtol=0)
+
+
+def test_numbers_in_text_come_from_the_run(pipeline, html_dir):
+    metrics = load_json(pipeline / "results/metrics/metrics.json")
+    index = htmlmod.unescape((html_dir / "index.html").read_text())
+    assert f"{100 * metrics['variance_explained']:.2f}" in index
+
+
+def test_notebook_error_fails_the_build(pipeline, tmp_path):
+    book = tmp_path / "book"
+    shutil.copytree(REPO / "book", book)
+    page = book / "conclusions.md"
+    page.write_text(page.read_text() + "\n```{code-cell} ipython3\nraise RuntimeError('x')\n```\n")
+    with pytest.raises(RuntimeError, match="jupyter-book failed"):
+        build_book(book, pipeline / "results", tmp_path / "out")
+
+
+def _chromium():
+    for name in ("chromium", "chromium-browser", "google-chrome"):
+        path = shutil.which(name)
+        if path:
+            return path
+    if os.geteuid() == 0 and shutil.which("apt-get"):
+        subprocess.run(["apt-get", "update", "-qq"], capture_output=True)
+        subprocess.run(["apt-get", "install", "-y", "-qq", "chromium"], capture_output=True)
+        return shutil.which("chromium")
+    return None
+
+
+OFFLINE = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-quic", "--no-first-run",
+           "--disable-background-networking", "--disable-component-update", "--disable-sync",
+           "--host-resolver-rules=MAP * ~NOTFOUND", "--proxy-server=127.0.0.1:9",
+           "--allow-file-access-from-files", "--virtual-time-budget=15000"]
+
+
+@pytest.mark.parametrize("page", ["index.html", "results.html", "model.html"])
+def test_browser_renders_math_offline(html_dir, page, tmp_path):
+    browser = _chromium()
+    if browser is None:
+        pytest.skip("no Chromium and no way to install it here (needs root and apt-get)")
+    url = (html_dir / page).resolve().as_uri()
+    profile = ["--user-data-dir=" + str(tmp_path / "profile")]
+    dom = subprocess.run([browser, *OFFLINE, *profile, "--dump-dom", url], capture_output=True,
+                         text=True, timeout=120).stdout
+    assert "<body" in dom
+    if page == "model.html":
+        assert "mjx-container" in dom, "MathJax did not typeset the math"
+        text = re.sub(r"<(script|style)[^>]*>.*?</\1>", "", dom, flags=re.S)
+        assert not re.search(r"\\\(|\$\$|\\frac", re.sub(r"<mjx-.*?</mjx-container>", "",
+                                                         text, flags=re.S)), "raw math left"
+    shot = tmp_path / "shot.png"
+    subprocess.run([browser, *OFFLINE, *profile, "--window-size=1200,900",
+                    f"--screenshot={shot}", url], capture_output=True, timeout=120)
+    import cv2
+
+    img = cv2.imread(str(shot))
+    assert img is not None and img.std() > 10, "the screenshot is blank"

@@ -1,0 +1,13 @@
+"""Rule book: the executable paper, built against this run's results."""
+
+from pathlib import Path
+
+from lipphys.book import build_book
+from lipphys.io import setup_log
+
+smk = snakemake  # noqa: F821
+log = setup_log(smk.log[0])
+index = build_book("book", "results", Path(smk.output.index).parent.parent,
+                   snakefile=smk.params.snakefile, config=smk.config, log=log)
+log.info("book: %s", index)
+print(f"\nThe book: {index.resolve()}\n")

@@ -1,0 +1,14 @@
+"""Rule figures: the paper's figures 1-9 and the ground-truth comparisons."""
+
+from lipphys.figures import make_all
+from lipphys.io import load_json, load_npz, setup_log
+from lipphys.model import load_model
+
+smk = snakemake  # noqa: F821
+log = setup_log(smk.log[0])
+i = smk.input
+make_all(smk.output[0], load_model(i.mesh), load_model(i.rest), load_npz(i.truth),
+         load_json(i.scene), load_npz(i.tracks), load_json(i.cameras), load_npz(i.points),
+         load_npz(i.normalized), load_npz(i.displacements), load_npz(i.modes),
+         load_json(i.metrics), i.video, smk.params.split, smk.params.n_modes)
+log.info("figures written to %s", smk.output[0])
