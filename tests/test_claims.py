@@ -99,7 +99,8 @@ def test_dag_is_complete_and_n_modes_reruns_only_learning(pipeline):
     out = res.stdout + res.stderr
     table = out.split("Job stats:")[1].split("\n\n")[0].splitlines()[3:]
     jobs = {line.split()[0] for line in table if line.strip() and not line.startswith("total")}
-    assert jobs == {"learn", "evaluate", "all"}, jobs
+    # learn, evaluate and what depends on them (the figures and the book) -- nothing upstream.
+    assert jobs == {"learn", "evaluate", "figures", "book", "all"}, jobs
 
 
 def test_metrics_are_finite(metrics):
