@@ -1,5 +1,6 @@
 # lipphys: the whole experiment as one DAG. Rules live in workflow/rules/ by stage.
 import glob
+import os
 
 from lipphys.config import complete_config, validate_config
 

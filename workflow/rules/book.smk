@@ -1,5 +1,7 @@
 # The paper's figures and the executable book (issue 6).
 
+BOOK_DIR = os.path.join(workflow.basedir, "book")  # the sources live with the Snakefile
+
 rule figures:
     input:
         mesh="results/model/initial_mesh.npz",
@@ -32,7 +34,8 @@ rule book:
         figures="results/figures",
         metrics="results/metrics/metrics.json",
         diagnostics="results/observe/diagnostics.json",
-        pages=sorted(glob.glob("book/*.md")) + ["book/_config.yml", "book/_toc.yml"],
+        pages=sorted(glob.glob(os.path.join(BOOK_DIR, "*.md")))
+        + [os.path.join(BOOK_DIR, f) for f in ("_config.yml", "_toc.yml")],
     output:
         index="results/book/html/index.html",
     log:
@@ -41,5 +44,6 @@ rule book:
         "results/benchmarks/book.tsv"
     params:
         snakefile=workflow.main_snakefile,
+        book_dir=BOOK_DIR,
     script:
         "../scripts/book.py"

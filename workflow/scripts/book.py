@@ -7,7 +7,7 @@ from lipphys.io import setup_log
 
 smk = snakemake  # noqa: F821
 log = setup_log(smk.log[0])
-index = build_book("book", "results", Path(smk.output.index).parent.parent,
+index = build_book(smk.params.book_dir, "results", Path(smk.output.index).parent.parent,
                    snakefile=smk.params.snakefile, config=smk.config, log=log)
 log.info("book: %s", index)
 print(f"\nThe book: {index.resolve()}\n")
