@@ -337,20 +337,14 @@ FIGURES = {
 
 def make_all(out_dir, model, rest, truth, scene, tracks, cameras, points, normalized, disp,
              modes, metrics, video, split, n_modes):
-    """Write every figure of ``CAPTIONS`` into ``out_dir``."""
+    """Write every figure of ``FIGURES`` into ``out_dir``."""
     from pathlib import Path
 
-    import cv2
+    from lipphys.track import read_video
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    cap = cv2.VideoCapture(str(video))
-    frames = []
-    while True:
-        ok, bgr = cap.read()
-        if not ok:
-            break
-        frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB))
+    frames = read_video(video, color=True)
     U = np.nan_to_num(disp["U"])
     # The most deformed frame and the most protruded one (rounding).
     picks = [int(np.argmax(np.abs(U).mean(axis=1))), int(np.argmax(U[:, 2::3].mean(axis=1)))]

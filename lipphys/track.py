@@ -49,8 +49,9 @@ def view_images(frame_gray, split):
     return direct, np.ascontiguousarray(mirror[:, ::-1])
 
 
-def read_video(path, n_frames=None):
-    """All frames of a video as grey (T, H, W) uint8, with clear errors.
+def read_video(path, n_frames=None, color=False):
+    """All frames of a video as grey (T, H, W) uint8 (or RGB (T, H, W, 3) with ``color``),
+    with clear errors.
 
     Raises
     ------
@@ -68,7 +69,7 @@ def read_video(path, n_frames=None):
         ok, bgr = cap.read()
         if not ok:
             break
-        frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2GRAY))
+        frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB if color else cv2.COLOR_BGR2GRAY))
     cap.release()
     if not frames:
         raise ValueError(f"{path}: no frames could be decoded")
