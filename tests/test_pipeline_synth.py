@@ -62,3 +62,47 @@ def test_contact_sheet_and_calibration_images(pipeline):
     assert sheet is not None and sheet.std() > 10
     calib = sorted((pipeline / "results/synth/calibration").glob("*.png"))
     assert len(calib) >= 15
+
+
+def test_calibration_command_line_on_rig_images(pipeline, capsys):
+    import json as js
+
+    from lipphys import calib
+
+    paths = sorted(str(p) for p in (pipeline / "results/synth/calibration").glob("*.png"))[:8]
+    code = calib.main(["--rig", *paths, "--split", "640", "--pattern", "9", "6",
+                       "--square", "6"])
+    assert code == 0
+    out = js.loads(capsys.readouterr().out)
+    sc = load_json(pipeline / "results/synth/scene.json")
+    f_true = sc["camera"]["K"][0][0]
+    assert abs(out["K"][0][0] - f_true) / f_true < 0.03
+    assert out["n_images"] == 8 and out["rms_direct"] < 0.5
+    # Too few images: a clear error and exit status 2, not a traceback.
+    assert calib.main(["--rig", *paths[:2], "--split", "640", "--pattern", "9", "6",
+                       "--square", "6"]) == 2
+    assert "need 3" in capsys.readouterr().err
+
+
+def test_stereo_command_on_split_rig_images(pipeline, tmp_path, capsys):
+    """The rig's two halves are an ordinary stereo pair (direct, flipped mirror)."""
+    import json as js
+
+    from lipphys import calib
+
+    left, right = [], []
+    for i, p in enumerate(sorted((pipeline / "results/synth/calibration").glob("*.png"))[:10]):
+        gray = cv2.imread(str(p), cv2.IMREAD_GRAYSCALE)
+        d, m = calib.split_views(gray, 640)
+        for img, lst, tag in ((d, left, "l"), (m, right, "r")):
+            path = tmp_path / f"{tag}{i:02d}.png"
+            cv2.imwrite(str(path), img)
+            lst.append(str(path))
+    assert calib.main(["--left", *left, "--right", *right, "--pattern", "9", "6",
+                       "--square", "6"]) == 0
+    out = js.loads(capsys.readouterr().out)
+    sc = load_json(pipeline / "results/synth/scene.json")
+    c1, c2 = (Camera.from_dict(sc[k]) for k in ("camera", "virtual_camera_flipped"))
+    baseline = np.linalg.norm(c1.centre - c2.centre)
+    assert abs(out["baseline"] - baseline) / baseline < 0.03
+    assert out["rms"] < 0.5
