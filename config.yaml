@@ -9,7 +9,7 @@ mesh:
   strip_length: 4.13  # model units, how far the strip reaches back into the mouth
   E_default: 1.0      # Young's modulus of ordinary faces (paper: 1.0)
   E_ridge: 2.0        # inside-ridge faces (paper: twice the default)
-  E_strip: 0.05       # low-stiffness strip into the oral cavity
+  E_strip: 0.5        # low-stiffness strip into the oral cavity (half the default; the ridge is twice)
   nu: 0.01            # Poisson's ratio (paper: 0.01)
 
 speaker:
@@ -78,7 +78,8 @@ observe:
     recent_min_score: 0.8    # the mark's latest look may stand in for frame 0's, above this
     max_jump_px: 6           # px from the prediction beyond which a match is implausible
     min_separation_px: 5     # two tracks closer than this are one mark: the weaker yields
-    max_dot_offset: 2.0      # px; a match farther than this from any detected ink dot is lost
+    max_dot_offset: 1.5      # px; a match farther than this from any detected ink dot is lost
+    max_flow_px: 25          # px/frame; optical flow beyond this is a jump, not lip motion
     dot_contrast: 25         # grey levels an ink dot is darker than its surroundings
   triangulate:
     min_angle_deg: 2.0       # rays closer to parallel than this are flagged

@@ -22,8 +22,11 @@ def build_book(book_dir, results_dir, out_dir, snakefile=None, config=None, log=
     book_dir, results_dir, out_dir = (Path(p).resolve() for p in (book_dir, results_dir,
                                                                   out_dir))
     src = out_dir / "src"
-    if src.exists():
-        shutil.rmtree(src)
+    # Always from scratch: Sphinx skips pages whose sources look unchanged, and the results
+    # they read may have changed.
+    for stale in (src, out_dir / "build"):
+        if stale.exists():
+            shutil.rmtree(stale)
     shutil.copytree(book_dir, src)
     shutil.copytree(results_dir / "figures", src / "figures")
     if config is not None:

@@ -227,7 +227,7 @@ def build_mesh(width=2.8, height=2.35, depth=1.2, opening=0.14, strip_length=4.1
     return mesh
 
 
-def face_moduli(face_region, E_default=1.0, E_ridge=2.0, E_strip=0.05):
+def face_moduli(face_region, E_default=1.0, E_ridge=2.0, E_strip=0.5):
     """Young's modulus of every face from its region (paper section 2.4).
 
     Returns

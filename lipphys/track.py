@@ -129,6 +129,61 @@ def ink_map(img, size_px=15):
     return cv2.morphologyEx(cv2.GaussianBlur(img, (0, 0), 0.7), cv2.MORPH_BLACKHAT, disc)
 
 
+def refine_centres(ink, points, radius, iterations=6):
+    """Move each point to the ink-weighted centroid of the disc of ``radius`` around it,
+    repeatedly (a mean shift): the centre of a dot, less pulled by dark surroundings than the
+    centroid of a thresholded region.
+
+    Parameters
+    ----------
+    ink : (H, W) ndarray
+        Top-hat image (``ink_map``).
+    points : (P, 2) ndarray
+    radius : float
+
+    Returns
+    -------
+    (P, 2) ndarray
+    """
+    out = np.array(points, dtype=float)
+    R = int(np.ceil(radius)) + 2
+    H, W = ink.shape
+    for k, p in enumerate(out):
+        for _ in range(iterations):
+            u0, v0 = int(p[0]), int(p[1])
+            ys, xs = slice(max(v0 - R, 0), min(v0 + R + 1, H)), slice(max(u0 - R, 0),
+                                                                     min(u0 + R + 1, W))
+            yy, xx = np.mgrid[ys, xs]
+            w = np.clip(ink[ys, xs], 0, None) * (np.hypot(xx - p[0], yy - p[1]) <= radius)
+            if w.sum() <= 0:
+                break
+            p = np.array([(w * xx).sum() / w.sum(), (w * yy).sum() / w.sum()])
+        out[k] = p
+    return out
+
+
+def dot_peaks(img, size_px, contrast, ring_px):
+    """Ink dots as prominent peaks of the top-hat: local maxima that stand ``contrast`` grey
+    levels above the median of a ring ``ring_px`` around them. Unlike thresholded regions, a
+    dot on a dark band (the lip's border) stays separate from the band.
+
+    Returns
+    -------
+    (K, 2) ndarray
+    """
+    ink = cv2.GaussianBlur(ink_map(img, size_px), (0, 0), 1.0)
+    peak = (ink >= cv2.dilate(ink, np.ones((5, 5), np.uint8))) & (ink > 0.5 * contrast)
+    vs, us = np.nonzero(peak)
+    if len(us) == 0:
+        return np.zeros((0, 2))
+    ang = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    ru = np.clip(np.rint(us[:, None] + ring_px * np.cos(ang)), 0, ink.shape[1] - 1).astype(int)
+    rv = np.clip(np.rint(vs[:, None] + ring_px * np.sin(ang)), 0, ink.shape[0] - 1).astype(int)
+    prominence = ink[vs, us] - np.median(ink[rv, ru], axis=1)
+    keep = prominence >= contrast
+    return np.column_stack([us[keep], vs[keep]]).astype(float)
+
+
 def _local_peak(img, uv, radius):
     """Sub-pixel maximum of ``img`` within ``radius`` px of ``uv``."""
     u, v = int(round(uv[0])), int(round(uv[1]))
@@ -270,8 +325,8 @@ def track_view(images, start, cfg, progress=None, dot_size_px=15):
         Positions in the first frame.
     cfg : dict
         ``template_radius``, ``search_radius``, ``reacquire_radius``, ``flow_window``,
-        ``min_separation_px``, ``max_dot_offset`` (px), ``min_score``, ``recent_min_score``,
-        ``max_jump_px``, ``dot_contrast``.
+        ``min_separation_px``, ``max_dot_offset``, ``max_flow_px`` (px), ``min_score``,
+        ``recent_min_score``, ``max_jump_px``, ``dot_contrast``.
     progress : callable, optional
         Called with the frame index.
     dot_size_px : int
@@ -312,12 +367,19 @@ def track_view(images, start, cfg, progress=None, dot_size_px=15):
         flow, ok, _ = cv2.calcOpticalFlowPyrLK(prev8, cur8, last.astype(np.float32)[:, None],
                                                None, **lk)
         pred = np.where(ok.reshape(-1, 1).astype(bool), flow.reshape(-1, 2), last)
+        # Flow that outruns the lips (a jump to another feature) is not motion: use the
+        # median flow of the marks that moved plausibly.
+        step = np.linalg.norm(pred - last, axis=1)
+        wild = step > cfg["max_flow_px"]
+        if wild.any() and (~wild).any():
+            pred[wild] = last[wild] + np.median((pred - last)[~wild], axis=0)
         # Ink dots found independently in this frame: a correlation match that is not on one
         # is on the occluder, the mouth or shading, not on the mark.
         lo = np.floor(np.nanmin(pred, axis=0) - 40).astype(int).clip(0)
         hi = np.ceil(np.nanmax(pred, axis=0) + 40).astype(int)
-        dots = find_dots(images[t][lo[1]:hi[1], lo[0]:hi[0]], contrast=cfg["dot_contrast"],
-                         size_px=dot_size_px) + lo
+        # (the ring at about one dot diameter from the peak)
+        dots = dot_peaks(images[t][lo[1]:hi[1], lo[0]:hi[0]], dot_size_px,
+                         cfg["dot_contrast"], dot_size_px / 1.6) + lo
         for p in np.flatnonzero(lost):
             nb = [q for q in neighbours[p] if np.isfinite(uv[t - 1, q]).all()
                   and np.isfinite(uv[seen_at[p], q]).all()]
@@ -463,6 +525,7 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
             rows = [int(np.argmin(np.linalg.norm(cand[:, :2] - p, axis=1))) for p in start]
             diameter = 2 * np.sqrt(np.median(cand[rows, 2]) / np.pi)
             size = int(round(1.6 * diameter)) | 1
+        start = refine_centres(ink_map(imgs[0], size), start, 0.6 * diameter)
         log.info("%s view: ink dots about %.1f px across", VIEWS[v], diameter)
         u, s, st = track_view(imgs, start, cfg, dot_size_px=size,
                               progress=(lambda t, v=v: progress(v, t)) if progress else None)

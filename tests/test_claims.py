@@ -52,7 +52,6 @@ def test_modes_and_full_covariance_within_factor_3(metrics):
         assert 1 / 3 <= ratio <= 3, (case, ratio)
 
 
-@pytest.mark.xfail(strict=True, reason=NOT_MET)
 def test_every_entry_within_factor_10_of_paper(metrics):
     paper = paper_results()["table1"]
     for case, v in metrics["table1"].items():

@@ -150,7 +150,7 @@ def dot_image(centre, size=(120, 160), radius=4.0):
 TRACK_CFG = {"template_radius": 7, "search_radius": 6, "reacquire_radius": 12,
              "flow_window": 31, "min_score": 0.6, "recent_min_score": 0.8, "max_jump_px": 6,
              "min_separation_px": 5,
-             "max_dot_offset": 2.0, "dot_contrast": 25}
+             "max_dot_offset": 1.5, "max_flow_px": 25, "dot_contrast": 25}
 
 
 def test_tracking_follows_subpixel_path_and_flags_disappearance():
