@@ -93,4 +93,5 @@ model:
   rest_frame: 0       # frame whose marks define the rest state (re-linearization point)
   n_train: 140        # first frames used to learn the modes (paper: 140 of 150)
   n_modes: 10         # learned modes kept (paper: 10)
-  noise_var: 0.0      # observation-noise variance added in the LLSE [model units^2]
+  noise_var: auto     # LLSE observation-noise variance [model units^2], or auto: the variance
+                      # per DOF the kept modes leave unexplained (probabilistic PCA)

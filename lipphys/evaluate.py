@@ -195,30 +195,43 @@ def true_model_shapes(truth, scene, model, normalize_cfg):
 def evaluate_run(disp, modes, rest, truth, scene, n_modes, noise_var, normalize_cfg):
     """Everything ``metrics.json`` holds.
 
+    ``noise_var`` is the LLSE's observation-noise variance, or ``"auto"``: the variance per
+    free DOF that the kept modes leave unexplained (probabilistic PCA), which keeps the rank-k
+    estimate from fitting the observed DOF exactly.
+
     Returns
     -------
     dict
         ``variance_explained``, ``table1`` (against the deformation from all marks, the
         paper's measure), ``table1_vs_truth`` (against the true lips in model coordinates,
-        over the lip ring's DOF), ``paper`` (the paper's numbers), ``eigenvalues``.
+        over the lip ring's DOF), the same with zero noise (``*_noise_free``),
+        ``noise_var`` used, ``paper`` (the paper's numbers), ``eigenvalues``.
     """
     from lipphys import fem, mesh
+    from lipphys.modes import residual_variance
     from lipphys.paper import paper_results
 
     U = disp["U"]
     train, test = disp["train"], disp["test"]
     free = fem.free_dofs(len(rest["nodes"]), rest["fixed"])
+    if noise_var == "auto":
+        noise_var = residual_variance(U[train], n_modes, len(free))
     true_nodes = true_model_shapes(truth, scene, rest, normalize_cfg)
     U_true = (true_nodes - rest["nodes"]).reshape(len(true_nodes), -1)
     ring = np.arange(3 * mesh.N_LIP_NODES)
-    tab = table1(U[train], U[test], {"paper": U[test], "truth": U_true[test]}, n_modes,
-                 rest["markers"], rest["first_eight"],
-                 {"paper": free, "truth": np.intersect1d(free, ring)}, noise_var)
+    targets = {"paper": U[test], "truth": U_true[test]}
+    dofs = {"paper": free, "truth": np.intersect1d(free, ring)}
+    tab = table1(U[train], U[test], targets, n_modes, rest["markers"], rest["first_eight"],
+                 dofs, noise_var)
+    exact = table1(U[train], U[test], targets, n_modes, rest["markers"], rest["first_eight"],
+                   dofs, 0.0)
     return {
         "variance_explained": float(modes["variance_explained"]),
         "eigenvalues": modes["eigenvalues"].tolist(),
         "n_train": int(len(train)), "n_test": int(len(test)), "n_modes": int(n_modes),
         "table1": tab["paper"], "table1_vs_truth": tab["truth"],
+        "noise_var": float(noise_var),
+        "table1_noise_free": exact["paper"], "table1_vs_truth_noise_free": exact["truth"],
         "deformation_vs_truth_mse": float(np.mean((U[test][:, free] - U_true[test][:, free])
                                                   ** 2)),
         "paper": paper_results(),

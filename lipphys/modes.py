@@ -61,3 +61,24 @@ def learned_K_inverse(modes, eigenvalues):
     """The paper's learned ``K^-1``: the square root of the sample covariance (eq. 12),
     ``S Lambda^(1/2) S^T`` (rank n_modes), (d, d)."""
     return (modes * np.sqrt(eigenvalues)) @ modes.T
+
+
+def residual_variance(U, n_modes, n_dof):
+    """Variance per DOF that the kept modes leave unexplained: the noise variance of
+    probabilistic PCA (Tipping & Bishop), ``sum of the discarded eigenvalues / (n_dof - k)``.
+
+    Parameters
+    ----------
+    U : (n, d) ndarray
+        Training displacements.
+    n_modes : int
+    n_dof : int
+        Dimension the variance is spread over (the free DOF).
+
+    Returns
+    -------
+    float
+    """
+    D = np.asarray(U, float) - np.mean(U, axis=0)
+    w = np.clip(np.linalg.eigvalsh(D @ D.T / (len(U) - 1)), 0, None)  # the n non-zero ones
+    return float(np.sort(w)[::-1][n_modes:].sum() / (n_dof - n_modes))

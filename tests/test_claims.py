@@ -1,9 +1,8 @@
 """The paper's claims and this project's regression values, checked on the real pipeline run
 (150 frames, 140 training, 10 modes: the paper's settings, from config.yaml).
 
-Claims the current run does not meet are kept as strict expected failures: the check runs,
-the report shows the measured values, and the day they hold the test turns red until the
-marker is removed on purpose.
+The reconstructions use the configured LLSE noise variance (``model.noise_var: auto``, the
+probabilistic-PCA residual of the kept modes); metrics.json also records the noise-free ones.
 """
 
 import json
@@ -16,7 +15,6 @@ from lipphys.io import load_json
 from lipphys.paper import paper_results
 
 REFERENCE = Path(__file__).parent / "reference" / "metrics.json"
-NOT_MET = "not met by the current run: see the assertion message and metrics.json"
 REL_TOL = 1e-6  # the run is deterministic on this machine; any real change must be deliberate
 
 
@@ -39,13 +37,11 @@ def test_ten_modes_explain_at_least_98_percent(metrics):
     assert metrics["variance_explained"] >= 0.98, metrics["variance_explained"]
 
 
-@pytest.mark.xfail(strict=True, reason=NOT_MET)
 def test_profile_beats_eight_points_beats_frontal(metrics):
     t = metrics["table1"]
     assert t["yz"]["modes"] < t["xyz8"]["modes"] < t["xy"]["modes"], t
 
 
-@pytest.mark.xfail(strict=True, reason=NOT_MET)
 def test_modes_and_full_covariance_within_factor_3(metrics):
     for case, v in metrics["table1"].items():
         ratio = v["modes"] / v["full"]
@@ -74,8 +70,8 @@ def test_regression_against_reference(metrics):
     """metrics.json must match tests/reference/metrics.json (regenerate it on purpose with
     ``python tests/update_reference.py`` after a change that moves the numbers)."""
     ref = _flatten(json.loads(REFERENCE.read_text()))
-    got = _flatten({k: metrics[k] for k in ("variance_explained", "table1",
-                                            "table1_vs_truth")})
+    got = _flatten({k: metrics[k] for k in ("variance_explained", "noise_var", "table1",
+                                            "table1_vs_truth", "table1_noise_free")})
     assert set(ref) == set(got)
     for k in ref:
         assert got[k] == pytest.approx(ref[k], rel=REL_TOL), k

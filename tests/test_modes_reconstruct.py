@@ -100,3 +100,14 @@ def test_unknown_key_rejected(config):
     bad["model"]["n_mode"] = 3
     with pytest.raises(ConfigError, match="n_mode"):
         validate_config(bad, check_rig=False)
+
+
+def test_residual_variance_is_ppca_noise(samples):
+    C = modes.sample_covariance(samples)
+    w = np.sort(np.linalg.eigvalsh(C))[::-1]
+    d = samples.shape[1]
+    assert modes.residual_variance(samples, 3, d) == pytest.approx(w[3:].sum() / (d - 3))
+    # With the PPCA noise the rank-k prior is full rank: the LLSE no longer interpolates.
+    mean, m, eig, _ = modes.snapshot_pca(samples, 3)
+    S = modes.low_rank_covariance(m, eig) + modes.residual_variance(samples, 3, d) * np.eye(d)
+    assert np.linalg.matrix_rank(S) == d

@@ -218,4 +218,8 @@ properties:
       rest_frame: {description: "frame defining the rest state [index]", type: integer, minimum: 0}
       n_train: {description: "training frames, the first of the clip [count, paper 140]", type: integer, minimum: 2}
       n_modes: {description: "learned modes kept [count, paper 10]", type: integer, minimum: 1}
-      noise_var: {description: "LLSE observation-noise variance [model units^2]", type: number, minimum: 0}
+      noise_var:
+        description: "LLSE observation-noise variance [model units^2], or auto (probabilistic-PCA residual variance of the kept modes)"
+        oneOf:
+          - {type: number, minimum: 0}
+          - {const: auto}
