@@ -154,7 +154,8 @@ def calibrate_rig(direct_pts, mirror_pts, obj, image_size, refine=True,
     # Joint refinement of intrinsics, radial distortion, mirror plane and the board poses:
     # the mirror ties each pair of views rigidly (one pose per image, not two), which
     # constrains the focal length far better than independent poses.
-    n_dist = 2
+    # Refine the radial terms that calibrateCamera was allowed to estimate.
+    n_dist = 0 if flags & cv2.CALIB_FIX_K1 else (1 if flags & cv2.CALIB_FIX_K2 else 2)
 
     def unpack(params):
         fx, fy, cx, cy = params[:4]
