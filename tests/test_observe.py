@@ -205,3 +205,17 @@ def test_similarity_aligned_error_removes_scale_and_pose(rng):
     assert out["similarity_scale"] == pytest.approx(1 / 1.004)
     noisy = _similarity_aligned_error(est + rng.normal(scale=0.1, size=est.shape), true)
     assert 0.05 < noisy["rms_error_after_similarity_mm"] < 0.2
+
+
+def test_dot_on_a_dark_band_is_a_prominent_peak():
+    img = np.full((80, 120), 200.0, np.float32)
+    img[30:40, :] = 170.0  # a dark band thinner than the top-hat (the lip border)
+    yy, xx = np.mgrid[0:80, 0:120]
+    img[np.hypot(xx - 60.3, yy - 35.2) < 4] = 60.0  # an ink dot on the band
+    peaks = track.dot_peaks(img, 15, 25, 9)
+    assert len(peaks) == 1
+    assert np.linalg.norm(peaks[0] - [60.3, 35.2]) < 1.0
+    # The band alone is no dot.
+    img2 = img.copy()
+    img2[np.hypot(xx - 60.3, yy - 35.2) < 4] = 170.0
+    assert len(track.dot_peaks(img2, 15, 25, 9)) == 0
