@@ -29,6 +29,7 @@ import cv2
 import numpy as np
 from scipy.optimize import least_squares
 
+from lipphys.io import to_builtin
 from lipphys.scene import Camera, Mirror, flipped_virtual_camera
 
 log = logging.getLogger("lipphys")
@@ -68,18 +69,6 @@ def find_corners(gray, pattern):
     """Inner corners of a checkerboard, (K, 2) float32, or None if not found."""
     found, pts = cv2.findChessboardCornersSB(gray, tuple(pattern), cv2.CALIB_CB_ACCURACY)
     return pts.reshape(-1, 2).astype(np.float32) if found else None
-
-
-def _orient_like(pts, ref_order_pts):
-    """Return ``pts`` or its reversal, whichever matches the direction of the reference."""
-    a = pts[-1] - pts[0]
-    b = ref_order_pts[-1] - ref_order_pts[0]
-    return pts if a @ b >= 0 else pts[::-1].copy()
-
-
-def _rt(R, t):
-    rvec, _ = cv2.Rodrigues(R)
-    return rvec.ravel(), np.asarray(t, float).ravel()
 
 
 def mirror_from_poses(R_d, t_d, R_m, t_m):
@@ -317,14 +306,6 @@ def calibrate_stereo(left_paths, right_paths, pattern, square):
             "n_pairs": len(objs)}
 
 
-def to_json(result):
-    """JSON-ready copy of a calibration result."""
-    out = {}
-    for k, v in result.items():
-        out[k] = v.tolist() if isinstance(v, np.ndarray) else v
-    return out
-
-
 def main(argv=None):
     parser = argparse.ArgumentParser(prog="python -m lipphys.calib",
                                      description="Calibrate a camera-mirror rig or a stereo "
@@ -349,7 +330,7 @@ def main(argv=None):
     except ValueError as err:
         print(f"error: {err}", file=sys.stderr)
         return 2
-    print(json.dumps(to_json(res), indent=2))
+    print(json.dumps(to_builtin(res), indent=2))
     return 0
 
 

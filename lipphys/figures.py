@@ -277,10 +277,9 @@ def fig_spectrum(disp, path, n_modes):
     from lipphys.modes import sample_covariance
 
     plt = _plt()
-    w = np.sort(np.linalg.eigvalsh(sample_covariance(disp["U"][disp["train"]])))[::-1]
-    w = np.clip(w, 0, None)[:40]
-    total = np.clip(np.linalg.eigvalsh(sample_covariance(disp["U"][disp["train"]])), 0,
-                    None).sum()
+    w_all = np.clip(np.linalg.eigvalsh(sample_covariance(disp["U"][disp["train"]])), 0, None)
+    total = w_all.sum()
+    w = np.sort(w_all)[::-1][:40]
     fig, ax = plt.subplots(figsize=(7, 3.8))
     ax.semilogy(np.arange(1, len(w) + 1), w, "o-", ms=3)
     ax.axvline(n_modes + 0.5, color="gray", ls="--")
@@ -344,20 +343,20 @@ def make_all(out_dir, model, rest, truth, scene, tracks, cameras, points, normal
 
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
-    frames = read_video(video, color=True)
     U = np.nan_to_num(disp["U"])
     # The most deformed frame and the most protruded one (rounding).
     picks = [int(np.argmax(np.abs(U).mean(axis=1))), int(np.argmax(U[:, 2::3].mean(axis=1)))]
     if picks[0] == picks[1]:
         picks[1] = len(U) // 2
+    first, *picked = read_video(video, color=True, keep=[0, *picks])
     fig1_initial_shape(model, out / "fig1_initial_shape.png")
-    fig2_marked_points(frames[0], tracks, out / "fig2_marked_points.png", split)
+    fig2_marked_points(first, tracks, out / "fig2_marked_points.png", split)
     fig3_setup(scene, truth, out / "fig3_setup.png")
     fig4_rays(cameras, points, tracks, out / "fig4_rays.png")
-    fig5_frame_and_points(frames[0], points, out / "fig5_frame_and_points.png")
+    fig5_frame_and_points(first, points, out / "fig5_frame_and_points.png")
     fig6_normalization(points, normalized, model, out / "fig6_normalization.png")
     fig7_rest_state(model, rest, out / "fig7_rest_state.png")
-    fig8_deformed([frames[f] for f in picks], disp, rest, out / "fig8_deformed.png", picks)
+    fig8_deformed(picked, disp, rest, out / "fig8_deformed.png", picks)
     fig9_modes(modes, rest, out / "fig9_modes.png")
     fig_tracking_error(tracks, truth, scene, out / "fig_tracking_error.png")
     fig_triangulation_error(points, truth, scene, out / "fig_triangulation_error.png")

@@ -59,13 +59,14 @@ def load_npz(path, required=()):
     return out
 
 
-def _to_builtin(obj):
+def to_builtin(obj):
+    """Plain Python containers and numbers for JSON (arrays to lists, NaN/inf to None)."""
     if isinstance(obj, dict):
-        return {str(k): _to_builtin(v) for k, v in obj.items()}
+        return {str(k): to_builtin(v) for k, v in obj.items()}
     if isinstance(obj, (list, tuple)):
-        return [_to_builtin(v) for v in obj]
+        return [to_builtin(v) for v in obj]
     if isinstance(obj, np.ndarray):
-        return _to_builtin(obj.tolist())
+        return to_builtin(obj.tolist())
     if isinstance(obj, np.generic):
         return obj.item()
     if isinstance(obj, float) and not np.isfinite(obj):
@@ -77,7 +78,7 @@ def save_json(path, obj):
     """Write JSON with sorted keys; NaN/inf become null."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(_to_builtin(obj), indent=2, sort_keys=True) + "\n")
+    path.write_text(json.dumps(to_builtin(obj), indent=2, sort_keys=True) + "\n")
 
 
 def load_json(path):

@@ -49,9 +49,9 @@ def view_images(frame_gray, split):
     return direct, np.ascontiguousarray(mirror[:, ::-1])
 
 
-def read_video(path, n_frames=None, color=False):
+def read_video(path, n_frames=None, color=False, keep=None):
     """All frames of a video as grey (T, H, W) uint8 (or RGB (T, H, W, 3) with ``color``),
-    with clear errors.
+    with clear errors; with ``keep`` (frame ids) only those frames, in that order.
 
     Raises
     ------
@@ -64,18 +64,28 @@ def read_video(path, n_frames=None, color=False):
     cap = cv2.VideoCapture(str(path))
     if not cap.isOpened():
         raise ValueError(f"{path}: OpenCV cannot open this video")
-    frames = []
+    wanted = None if keep is None else set(int(k) for k in keep)
+    frames, count = {}, 0
     while True:
         ok, bgr = cap.read()
         if not ok:
             break
-        frames.append(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB if color else cv2.COLOR_BGR2GRAY))
+        if wanted is None or count in wanted:  # convert (and hold) only what is asked for
+            frames[count] = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB if color
+                                         else cv2.COLOR_BGR2GRAY)
+        count += 1
     cap.release()
-    if not frames:
+    if count == 0:
         raise ValueError(f"{path}: no frames could be decoded")
-    if n_frames is not None and len(frames) < n_frames:
-        raise ValueError(f"{path}: has {len(frames)} frames, the config says {n_frames}")
-    return np.stack(frames[:n_frames] if n_frames else frames)
+    if n_frames is not None and count < n_frames:
+        raise ValueError(f"{path}: has {count} frames, the config says {n_frames}")
+    if keep is not None:
+        missing = sorted(wanted - frames.keys())
+        if missing:
+            raise ValueError(f"{path}: has no frames {missing[:5]} ({count} frames)")
+        return np.stack([frames[int(k)] for k in keep])
+    last = count if n_frames is None else n_frames
+    return np.stack([frames[k] for k in range(last)])
 
 
 def find_dots(img, n_dots=None, min_area=6, max_area=400, contrast=25.0, size_px=15,

@@ -219,3 +219,15 @@ def test_dot_on_a_dark_band_is_a_prominent_peak():
     img2 = img.copy()
     img2[np.hypot(xx - 60.3, yy - 35.2) < 4] = 170.0
     assert len(track.dot_peaks(img2, 15, 25, 9)) == 0
+
+
+def test_read_video_keeps_the_asked_frames(tmp_path):
+    from lipphys.render import write_video
+
+    frames = [np.full((32, 32, 3), 40 * i, np.uint8) for i in range(5)]
+    write_video(tmp_path / "v.avi", frames, 30, 95)
+    kept = track.read_video(tmp_path / "v.avi", color=True, keep=[3, 0])
+    assert kept.shape == (2, 32, 32, 3)
+    assert abs(float(kept[0].mean()) - 120) < 3 and float(kept[1].mean()) < 3
+    with pytest.raises(ValueError, match=r"has no frames \[9\]"):
+        track.read_video(tmp_path / "v.avi", keep=[9])
