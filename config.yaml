@@ -58,6 +58,8 @@ render:
   blur_sigma_px: 0.7
   noise_sigma: 2.0           # 8-bit levels
   video_quality: 95          # Motion-JPEG quality 1..100
+  calibration_supersample: 2 # samples per pixel per axis in the calibration images (a sensor
+                             # integrates each pixel's area; 1 sample aliases the edges)
 
 calibration:
   inner_corners: [9, 6]    # checkerboard inner corners per row, per column (OpenCV patternSize)
@@ -69,6 +71,8 @@ calibration:
 observe:
   split_column: 640          # px; columns left of it hold the mirror view (the rig's layout)
   corrections: ""            # CSV of hand corrections frame,view,point,u,v ("" = none)
+  calibrate:
+    corner_window_px: 5      # px, half-size of the cornerSubPix window refining each corner
   track:
     template_radius: 7       # px, half-size of the correlation template
     search_radius: 6         # px, search half-size around the flow prediction

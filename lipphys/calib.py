@@ -13,7 +13,8 @@ half flipped left-right.
 
 Command line (also for real photographs)::
 
-    python -m lipphys.calib --rig frame*.png --pattern 9 6 --square 6 --split 640
+    python -m lipphys.calib --rig frame*.png --pattern 9 6 --square 6 --split 640 \
+        [--corner-window 5]
     python -m lipphys.calib --left l*.png --right r*.png --pattern 9 6 --square 25
 """
 
@@ -65,10 +66,42 @@ def split_views(gray, split):
     return direct, np.ascontiguousarray(mirror[:, ::-1])
 
 
-def find_corners(gray, pattern):
-    """Inner corners of a checkerboard, (K, 2) float32, or None if not found."""
+def find_corners(gray, pattern, window_px=5):
+    """Inner corners of a checkerboard, refined to the saddle point.
+
+    ``findChessboardCornersSB`` finds the grid reliably, but its sub-pixel estimates carry a
+    bias that grows where squares are small and foreshortened (as in a mirror seen at an
+    angle): measured on ideal, area-integrated renders, up to 0.4 px outward at the outermost
+    columns, enough to move the focal length by half a percent. ``cv2.cornerSubPix``, which
+    solves for the point where the image gradient is orthogonal to every offset in the window,
+    is unbiased on a straight-edged corner.
+
+    Parameters
+    ----------
+    gray : (H, W) uint8 ndarray
+    pattern : (2,) tuple of int
+    window_px : int
+        Half-size of the refinement window; held below 0.4 of the closest corner spacing in
+        the image so that one window sees one corner. 0 = no refinement.
+
+    Returns
+    -------
+    (nx * ny, 2) float32 ndarray, or None if the target is not found.
+    """
     found, pts = cv2.findChessboardCornersSB(gray, tuple(pattern), cv2.CALIB_CB_ACCURACY)
-    return pts.reshape(-1, 2).astype(np.float32) if found else None
+    if not found:
+        return None
+    pts = pts.reshape(-1, 2).astype(np.float32)
+    if window_px > 0:
+        nx, ny = pattern
+        grid = pts.reshape(ny, nx, 2)
+        spacing = min(np.linalg.norm(np.diff(grid, axis=0), axis=-1).min(),
+                      np.linalg.norm(np.diff(grid, axis=1), axis=-1).min())
+        w = int(min(window_px, max(1, int(0.4 * spacing))))
+        criteria = (cv2.TERM_CRITERIA_EPS + cv2.TERM_CRITERIA_MAX_ITER, 100, 1e-4)
+        pts = cv2.cornerSubPix(gray, pts.reshape(-1, 1, 2), (w, w), (-1, -1),
+                               criteria).reshape(-1, 2)
+    return pts
 
 
 def mirror_from_poses(R_d, t_d, R_m, t_m):
@@ -192,8 +225,8 @@ def calibrate_rig(direct_pts, mirror_pts, obj, image_size, refine=True,
     }
 
 
-def detect_rig_corners(paths, pattern, split):
-    """Corners in both views of mirror-rig frames.
+def detect_rig_corners(paths, pattern, split, window_px=5):
+    """Corners in both views of mirror-rig frames (``window_px``: see ``find_corners``).
 
     Returns
     -------
@@ -212,7 +245,7 @@ def detect_rig_corners(paths, pattern, split):
         if (gray.shape[1], gray.shape[0]) != size:
             raise ValueError(f"{path}: image size {gray.shape[::-1]} differs from {size}")
         d_img, m_img = split_views(gray, split)
-        pd, pm = find_corners(d_img, pattern), find_corners(m_img, pattern)
+        pd, pm = find_corners(d_img, pattern, window_px), find_corners(m_img, pattern, window_px)
         if pd is None or pm is None:
             log.info("%s: target not found in %s view", path,
                      "the direct" if pd is None else "the mirror")
@@ -258,8 +291,10 @@ def physical_order(pts, gray, pattern):
     return np.ascontiguousarray(out, dtype=np.float32)
 
 
-def calibrate_images(paths, pattern, square, split):
+def calibrate_images(paths, pattern, square, split, window_px=5):
     """Detect and calibrate from mirror-rig images (the ``calibrate`` rule's library call).
+
+    ``window_px`` is the corner refinement window (see ``find_corners``).
 
     Raises
     ------
@@ -269,7 +304,7 @@ def calibrate_images(paths, pattern, square, split):
     paths = [str(p) for p in paths]
     if not paths:
         raise ValueError("no calibration images given")
-    direct, mirror, size, used = detect_rig_corners(paths, pattern, split)
+    direct, mirror, size, used = detect_rig_corners(paths, pattern, split, window_px)
     if len(used) < 3:
         raise ValueError(f"calibration target {tuple(pattern)} found in both views in only "
                          f"{len(used)} of {len(paths)} images (need 3) under "
@@ -280,7 +315,7 @@ def calibrate_images(paths, pattern, square, split):
     return out
 
 
-def calibrate_stereo(left_paths, right_paths, pattern, square):
+def calibrate_stereo(left_paths, right_paths, pattern, square, window_px=5):
     """Calibrate an ordinary stereo pair (two cameras) with OpenCV, for real photographs."""
     obj = board_points(pattern, square)
     objs, pl, pr, size = [], [], [], None
@@ -289,7 +324,7 @@ def calibrate_stereo(left_paths, right_paths, pattern, square):
         if ga is None or gb is None:
             raise ValueError(f"cannot read {a if ga is None else b}")
         size = size or ga.shape[::-1]
-        ca, cb = find_corners(ga, pattern), find_corners(gb, pattern)
+        ca, cb = find_corners(ga, pattern, window_px), find_corners(gb, pattern, window_px)
         if ca is not None and cb is not None:
             objs.append(obj)
             pl.append(physical_order(ca, ga, pattern))
@@ -317,14 +352,18 @@ def main(argv=None):
     parser.add_argument("--pattern", nargs=2, type=int, required=True,
                         metavar=("NX", "NY"), help="inner corners per row and column")
     parser.add_argument("--square", type=float, required=True, help="square size (your unit)")
+    parser.add_argument("--corner-window", type=int, default=5, metavar="PX",
+                        help="half-size of the cornerSubPix refinement window (0 = none)")
     args = parser.parse_args(argv)
     try:
         if args.rig:
             if args.split is None:
                 parser.error("--rig needs --split")
-            res = calibrate_images(args.rig, args.pattern, args.square, args.split)
+            res = calibrate_images(args.rig, args.pattern, args.square, args.split,
+                                   args.corner_window)
         elif args.left and args.right:
-            res = calibrate_stereo(args.left, args.right, args.pattern, args.square)
+            res = calibrate_stereo(args.left, args.right, args.pattern, args.square,
+                                   args.corner_window)
         else:
             parser.error("give --rig FRAMES or --left and --right")
     except ValueError as err:

@@ -103,6 +103,12 @@ def disc_faces(n_dots, sides=DOT_SIDES):
 class TwoViewRenderer:
     """Off-screen renderer of a scene through the direct camera and the mirror.
 
+    Each view is rendered in a window onto its camera's image -- the whole direct image and
+    the columns of the mirror's outline by default, or movable boxes of a fixed size -- at
+    ``supersample`` x ``supersample`` samples per pixel averaged over each pixel (a sensor
+    integrates light over a pixel's area; one sample per pixel would alias edges). Pixels
+    outside the windows show the empty wall, dimmed inside the mirror's outline.
+
     Parameters
     ----------
     camera : Camera
@@ -112,27 +118,44 @@ class TwoViewRenderer:
         assigning ``.points``.
     cfg : dict
         The ``render`` section of the config (lights, mirror reflectance).
+    supersample : int
+        Samples per pixel along each axis.
+    box_size : (2,) tuple of int, optional
+        (width, height) of the movable windows (see ``render``); default: the fixed windows.
     """
 
-    def __init__(self, camera: Camera, mirror: Mirror, actors, cfg):
+    def __init__(self, camera: Camera, mirror: Mirror, actors, cfg, supersample=1,
+                 box_size=None):
         import pyvista as pv
 
         self.camera, self.mirror, self.cfg = camera, mirror, cfg
         self.virtual = flipped_virtual_camera(camera, mirror)
+        self.supersample = int(supersample)
         W, H = camera.size
         poly = mirror_polygon(camera, mirror)
         mask = np.zeros((H, W), np.uint8)
         cv2.fillConvexPoly(mask, np.round(poly * 16).astype(np.int32), 1, cv2.LINE_AA, 4)
         self.mirror_mask = mask.astype(bool)[..., None]
-        # The mirror view is only needed inside the mirror's outline: render just the columns
-        # of its bounding box (in the flipped camera's own image), a third of the frame.
-        u_lo = int(np.clip(np.floor(poly[:, 0].min()) - 2, 0, W - 1))
-        u_hi = int(np.clip(np.ceil(poly[:, 0].max()) + 3, u_lo + 1, W))
-        self.mirror_cols = (u_lo, u_hi)
-        crops = [(0, W), (W - u_hi, W - u_lo)]
+        wall = np.asarray(WALL_RGB, np.float32)
+        self.background = np.where(self.mirror_mask, np.float32(cfg["mirror_reflectance"])
+                                   * wall, wall).astype(np.float32)
+        if box_size is None:
+            # The mirror view is only needed inside the mirror's outline: render just the
+            # columns of its bounding box (in the flipped camera's own image).
+            u_lo = int(np.clip(np.floor(poly[:, 0].min()) - 2, 0, W - 1))
+            u_hi = int(np.clip(np.ceil(poly[:, 0].max()) + 3, u_lo + 1, W))
+            self.sizes = ((W, H), (u_hi - u_lo, H))
+            self.default_boxes = ((0, 0), (W - u_hi, 0))
+        else:
+            bw, bh = (int(s) for s in box_size)
+            if not (0 < bw <= W and 0 < bh <= H):
+                raise ValueError(f"render box {box_size} does not fit a {W}x{H} image")
+            self.sizes = ((bw, bh), (bw, bh))
+            self.default_boxes = None
         self.plotters = []
-        for cam, (a, b) in zip((camera, self.virtual), crops, strict=True):
-            pl = pv.Plotter(off_screen=True, window_size=(b - a, H), lighting="none")
+        s = self.supersample
+        for (w, h) in self.sizes:
+            pl = pv.Plotter(off_screen=True, window_size=(s * w, s * h), lighting="none")
             pl.set_background([c / 255 for c in WALL_RGB])
             for poly_data, props in actors:
                 actor = pl.add_mesh(poly_data, **props)
@@ -144,21 +167,44 @@ class TwoViewRenderer:
             for pos, intensity in cfg["lights"]:
                 pl.add_light(pv.Light(position=pos, focal_point=(0, 0, 0), intensity=intensity,
                                       light_type="scene light"))
-            set_vtk_camera(pl.camera, cam, (a, b))
             self.plotters.append(pl)
 
-    def render(self):
-        """The raw frame: mirror region from the (flipped-back) mirror render, the rest
-        direct. Returns (H, W, 3) float32 in 0..255."""
-        imgs = []
-        for pl in self.plotters:
-            pl.render()
-            imgs.append(pl.screenshot(return_img=True))
-        out = imgs[0].astype(np.float32)
-        a, b = self.mirror_cols
+    def render(self, boxes=None):
+        """The raw frame: the mirror's outline from the (flipped-back) mirror view, the rest
+        direct.
+
+        Parameters
+        ----------
+        boxes : ((2,), (2,)) tuple of int pairs, optional
+            Top-left pixel (u, v) of the direct window in the frame and of the mirror window
+            in the flipped mirror image; required with ``box_size``, ignored without.
+
+        Returns
+        -------
+        (H, W, 3) float32 ndarray, 0..255
+        """
+        if self.default_boxes is not None:
+            boxes = self.default_boxes
+        elif boxes is None:
+            raise ValueError("this renderer has movable windows: give their boxes")
+        W = self.camera.size[0]
+        s = self.supersample
+        out = self.background.copy()
         refl = np.float32(self.cfg["mirror_reflectance"])
-        part = out[:, a:b]
-        np.copyto(part, refl * imgs[1][:, ::-1], where=self.mirror_mask[:, a:b])
+        for view, (pl, cam, (w, h), (u0, v0)) in enumerate(zip(
+                self.plotters, (self.camera, self.virtual), self.sizes, boxes, strict=True)):
+            set_vtk_camera(pl.camera, cam, (u0, u0 + w), (v0, v0 + h), s)
+            pl.render()
+            img = pl.screenshot(return_img=True).astype(np.float32)
+            if s > 1:
+                img = img.reshape(h, s, w, s, 3).mean(axis=(1, 3))
+            if view == 0:
+                part, mask = out[v0:v0 + h, u0:u0 + w], self.mirror_mask[v0:v0 + h, u0:u0 + w]
+                np.copyto(part, img, where=~mask)
+            else:
+                a = W - u0 - w  # the flipped image's columns [u0, u0 + w) in the raw frame
+                part, mask = out[v0:v0 + h, a:a + w], self.mirror_mask[v0:v0 + h, a:a + w]
+                np.copyto(part, refl * img[:, ::-1], where=mask)
         return out
 
     def close(self):
@@ -166,27 +212,34 @@ class TwoViewRenderer:
             pl.close()
 
 
-def set_vtk_camera(vtk_camera, cam, columns=None):
-    """Make a VTK camera render exactly the pinhole ``cam`` (or a band of its columns).
+def set_vtk_camera(vtk_camera, cam, columns=None, rows=None, supersample=1):
+    """Make a VTK camera render exactly the pinhole ``cam`` (or a box of its image).
 
     Parameters
     ----------
     vtk_camera : pyvista.Camera
     cam : Camera
-    columns : (2,) tuple of int, optional
-        Render only image columns ``[a, b)`` (the window must be ``b - a`` wide).
+    columns, rows : (2,) tuple of int, optional
+        Render only image columns ``[a, b)`` and rows ``[c, d)``; the window must be
+        ``supersample * (b - a)`` by ``supersample * (d - c)`` pixels.
+    supersample : int
+        Window pixels per image pixel along each axis: window pixel centre ``i`` samples the
+        image at ``a + (i + 0.5) / supersample - 0.5``.
     """
     W, H = cam.size
     a, b = columns if columns is not None else (0, W)
-    w = b - a
+    c, d = rows if rows is not None else (0, H)
+    s = int(supersample)
+    w, h = s * (b - a), s * (d - c)
+    f = s * cam.K[1, 1]
+    cx, cy = s * (cam.K[0, 2] - a + 0.5) - 0.5, s * (cam.K[1, 2] - c + 0.5) - 0.5
     vtk_camera.position = tuple(cam.centre)
     vtk_camera.focal_point = tuple(cam.centre + 100.0 * cam.R[2])
     vtk_camera.up = tuple(-cam.R[1])
-    vtk_camera.view_angle = float(np.degrees(2 * np.arctan(0.5 * H / cam.K[1, 1])))
+    vtk_camera.view_angle = float(np.degrees(2 * np.arctan(0.5 * h / f)))
     # VTK's window centre is the window's centre relative to the optical axis, in normalized
     # coordinates (pixel centres at (u + 0.5) / w of the window, v downward).
-    cx, cy = cam.K[0, 2] - a, cam.K[1, 2]
-    vtk_camera.SetWindowCenter(1 - 2 * (cx + 0.5) / w, 2 * (cy + 0.5) / H - 1)
+    vtk_camera.SetWindowCenter(1 - 2 * (cx + 0.5) / w, 2 * (cy + 0.5) / h - 1)
     vtk_camera.clipping_range = (50.0, 3000.0)
 
 
@@ -468,8 +521,41 @@ def render_footage(truth, camera, mirror, cfg, marker_nodes, seed, frames=None):
         renderer.close()
 
 
+def board_boxes(camera, mirror, world_points, pad_px=4):
+    """Equal-size image boxes that hold the whole target in each view, one pair per pose.
+
+    Parameters
+    ----------
+    camera, mirror : Camera, Mirror
+    world_points : (P, M, 3) ndarray
+        The target's mesh vertices (margin included) at each pose.
+    pad_px : int
+        Free pixels around the target.
+
+    Returns
+    -------
+    size : (2,) tuple of int
+        (width, height), the same for every pose and both views.
+    boxes : list of ((u, v), (u, v))
+        Top-left pixel of the direct box (frame) and the mirror box (flipped mirror image).
+    """
+    W, H = camera.size
+    views = (camera, flipped_virtual_camera(camera, mirror))
+    uv = np.stack([cam.project(world_points)[0] for cam in views], axis=1)  # (P, 2, M, 2)
+    lo, hi = np.floor(uv.min(axis=2)) - pad_px, np.ceil(uv.max(axis=2)) + pad_px + 1
+    size = np.minimum((hi - lo).max(axis=(0, 1)), [W, H]).astype(int)
+    corner = np.clip(np.round(0.5 * (lo + hi) - 0.5 * size), 0, np.array([W, H]) - size)
+    boxes = [tuple(tuple(int(c) for c in view) for view in pose) for pose in corner]
+    return (int(size[0]), int(size[1])), boxes
+
+
 def render_calibration(camera, mirror, poses, board, cfg, seed):
     """Render the calibration target at each pose, through the same camera and mirror.
+
+    Only boxes around the target are rendered (the rest of the frame is the bare wall), at
+    ``cfg["calibration_supersample"]`` samples per pixel along each axis: the corner
+    detector's sub-pixel accuracy, which sets the focal length and so every triangulated
+    depth, needs pixels that integrate the edges rather than alias them.
 
     Parameters
     ----------
@@ -489,16 +575,19 @@ def render_calibration(camera, mirror, poses, board, cfg, seed):
     from lipphys.config import stage_rng
 
     pts, faces, colours, _ = board
+    world = np.einsum("pij,mj->pmi", poses[:, :3, :3], pts) + poses[:, None, :3, 3]
+    size, boxes = board_boxes(camera, mirror, world)
     poly = _polydata(pts, faces)
     poly.cell_data["rgb"] = colours
     renderer = TwoViewRenderer(camera, mirror, [(poly, dict(scalars="rgb", rgb=True,
                                                             ambient=0.55, diffuse=0.5,
-                                                            specular=0.0))], cfg)
+                                                            specular=0.0))], cfg,
+                               supersample=cfg["calibration_supersample"], box_size=size)
     out = []
     try:
-        for p, T in enumerate(poses):
-            poly.points = pts @ T[:3, :3].T + T[:3, 3]
-            out.append(degrade(renderer.render(), cfg["blur_sigma_px"], cfg["noise_sigma"],
+        for p, (points, box) in enumerate(zip(world, boxes, strict=True)):
+            poly.points = points
+            out.append(degrade(renderer.render(box), cfg["blur_sigma_px"], cfg["noise_sigma"],
                                stage_rng(seed, f"render-calibration-{p}")))
     finally:
         renderer.close()

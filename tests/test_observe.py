@@ -87,6 +87,57 @@ def test_calibration_recovers_known_rig(rng):
     assert res["rms_direct"] < 1e-3 and res["rms_mirror"] < 1e-3
 
 
+def ideal_checkerboard(K, R, t, pattern, square, size, samples=4, blur=0.7, noise=2.0,
+                       seed=0):
+    """A checkerboard imaged by an area-integrating pinhole camera (no renderer involved).
+
+    Each pixel averages ``samples``^2 points of the exact board-to-image homography, then blur,
+    noise and 8-bit quantization. Returns the image and the true corner pixels, (K, 2).
+    """
+    nx, ny = pattern
+    H = K @ np.column_stack([R[:, 0], R[:, 1], t])
+    W, Hh = size
+    o = (np.arange(samples) + 0.5) / samples - 0.5
+    u = (np.arange(W)[:, None] + o).ravel()
+    v = (np.arange(Hh)[:, None] + o).ravel()
+    U, V = np.meshgrid(u, v)
+    p = np.stack([U, V, np.ones_like(U)], -1) @ np.linalg.inv(H).T
+    i = np.floor(p[..., 0] / p[..., 2] / square).astype(int)
+    j = np.floor(p[..., 1] / p[..., 2] / square).astype(int)
+    inside = (i >= -2) & (i <= nx) & (j >= -2) & (j <= ny)
+    black = inside & (i >= -1) & (i < nx) & (j >= -1) & (j < ny) & ((i + j) % 2 == 0)
+    img = np.where(inside, np.where(black, 20.0, 235.0), 100.0)
+    img = img.reshape(Hh, samples, W, samples).mean(axis=(1, 3)).astype(np.float32)
+    img = cv2.GaussianBlur(img, (0, 0), blur) + noise * np.random.default_rng(seed) \
+        .standard_normal(img.shape).astype(np.float32)
+    obj = calib.board_points(pattern, square).astype(float)
+    q = np.column_stack([obj[:, :2], np.ones(len(obj))]) @ H.T
+    return np.clip(np.rint(img), 0, 255).astype(np.uint8), q[:, :2] / q[:, 2:]
+
+
+@pytest.mark.parametrize("yaw_deg", [0.0, 50.0])
+@pytest.mark.parametrize("window_px", [5, 30])
+def test_refined_corners_are_unbiased_on_foreshortened_squares(yaw_deg, window_px):
+    """No offset and no scale about the board's centre (what biases the focal length), also on
+    a board turned 50 deg away (squares ~17 px wide, as in the mirror view; there SB alone is
+    off by 0.05 px on average and expands the board by 9e-4) and with a window far too large
+    for the squares (clamped)."""
+    from lipphys.speaker import euler_to_matrix
+
+    K = np.array([[2000.0, 0, 319.5], [0, 2000.0, 239.5], [0, 0, 1]])
+    R = euler_to_matrix(np.radians([8.0, yaw_deg, 5.0]))[0]
+    obj_centre = np.array([24.0, 15.0, 0.0])
+    t = np.array([0.0, 0.0, 450.0]) - R @ obj_centre
+    img, true = ideal_checkerboard(K, R, t, (9, 6), 6.0, (640, 480))
+    found = calib.find_corners(img, (9, 6), window_px)
+    assert found is not None
+    err = found[np.argmin(np.linalg.norm(found[:, None] - true[None], axis=2), axis=0)] - true
+    assert np.sqrt((err ** 2).sum(1).mean()) < 0.1
+    assert np.abs(err.mean(axis=0)).max() < 0.015
+    r = true - true.mean(axis=0)
+    assert abs((err * r).sum() / (r * r).sum()) < 3e-4
+
+
 def test_calibration_needs_three_images(tmp_path):
     img = np.full((100, 200), 128, np.uint8)
     paths = []

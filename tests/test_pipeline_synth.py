@@ -106,3 +106,13 @@ def test_stereo_command_on_split_rig_images(pipeline, tmp_path, capsys):
     baseline = np.linalg.norm(c1.centre - c2.centre)
     assert abs(out["baseline"] - baseline) / baseline < 0.03
     assert out["rms"] < 0.5
+
+
+def test_observation_chain_meets_its_targets(pipeline):
+    """Issue 4's targets, scored by the diagnostics rule against ground truth."""
+    d = load_json(pipeline / "results/observe/diagnostics.json")
+    for view in ("direct", "mirror"):
+        assert d["tracking"][view]["rms_px"] <= 0.5, view
+        assert d["tracking"][view]["unflagged_over_2px"] == 0, view
+    assert abs(d["calibration"]["focal_error_percent"]) <= 1.0
+    assert d["triangulation"]["rms_error_mm"] <= 0.5

@@ -136,3 +136,67 @@ def test_mark_hidden_for_whole_clip_is_rejected(setup, lip):
     t["occluded"][:, 5, 1] = True
     with pytest.raises(ValueError, match=r"marks \[5\] are hidden in the mirror view in every"):
         render.check_footage(t, cam, mirror, lip.markers)
+
+
+def _board_scene(config, setup, n_poses, seed=0):
+    _, cam, mirror = setup
+    c = config["calibration"]
+    board = render.checkerboard(c["inner_corners"], c["square_mm"])
+    poses = scene.board_poses(cam, mirror, board[0], n_poses, c["tilt_deg"], c["shift_mm"],
+                              config["rig"]["look_at_mm"], np.random.default_rng(seed))
+    return cam, mirror, board, poses
+
+
+def test_boxed_render_matches_the_whole_frame_render(config, setup):
+    """Rendering only boxes of the two views (one sample per pixel) gives the same pixels as
+    rendering the whole direct image and the mirror's columns: the box's camera is exact."""
+    cam, mirror, board, poses = _board_scene(config, setup, 1)
+    pts, faces, colours, _ = board
+    world = pts @ poses[0, :3, :3].T + poses[0, :3, 3]
+    size, boxes = render.board_boxes(cam, mirror, world[None])
+    poly = render._polydata(world, faces)
+    poly.cell_data["rgb"] = colours
+    actors = [(poly, dict(scalars="rgb", rgb=True, ambient=0.55, diffuse=0.5, specular=0.0))]
+    whole = render.TwoViewRenderer(cam, mirror, actors, config["render"])
+    boxed = render.TwoViewRenderer(cam, mirror, actors, config["render"], box_size=size)
+    try:
+        a, b = whole.render(), boxed.render(boxes[0])
+    finally:
+        whole.close()
+        boxed.close()
+    diff = np.abs(a - b).max(axis=-1)
+    assert (diff > 2).mean() < 1e-4, f"{(diff > 2).sum()} pixels differ"
+    # ... and the boxes hold the whole board: outside them the frame is the bare wall.
+    (u, v), (um, vm) = boxes[0]
+    W = cam.size[0]
+    inside = np.zeros(cam.size[::-1], bool)
+    inside[v:v + size[1], u:u + size[0]] = True
+    inside[vm:vm + size[1], W - um - size[0]:W - um] = True
+    assert np.abs(a - whole.background).max(axis=-1)[~inside].max() <= 2
+
+
+@pytest.mark.parametrize("supersample", [2, 3])
+def test_supersampled_calibration_images_put_corners_at_the_projections(config, setup,
+                                                                         supersample):
+    """Area-integrated renders: refined corners sit on the true projections without offset
+    (a wrong sample grid would shift every corner by (s - 1) / 2s px)."""
+    from lipphys import calib
+
+    cam, mirror, board, poses = _board_scene(config, setup, 2, seed=3)
+    cfg = dict(config["render"], noise_sigma=0.0, calibration_supersample=supersample)
+    images = render.render_calibration(cam, mirror, poses, board, cfg, 1)
+    virt = scene.flipped_virtual_camera(cam, mirror)
+    split = int(np.ceil(scene.mirror_polygon(cam, mirror)[:, 0].max()))
+    errors = []
+    for T, img in zip(poses, images, strict=True):
+        corners = board[3] @ T[:3, :3].T + T[:3, 3]
+        views = calib.split_views(cv2.cvtColor(img, cv2.COLOR_RGB2GRAY), split)
+        for gray, camera in zip(views, (cam, virt), strict=True):
+            found = calib.find_corners(gray, tuple(config["calibration"]["inner_corners"]))
+            assert found is not None
+            true = camera.project(corners)[0]
+            nearest = np.argmin(np.linalg.norm(found[:, None] - true[None], axis=2), axis=0)
+            errors.append(found[nearest] - true)
+    err = np.concatenate(errors)
+    assert np.abs(err.mean(axis=0)).max() < 0.03
+    assert np.sqrt((err ** 2).sum(1).mean()) < 0.08

@@ -15,6 +15,7 @@ rule calibrate:
         pattern=config["calibration"]["inner_corners"],
         square=config["calibration"]["square_mm"],
         split=config["observe"]["split_column"],
+        corner_window=config["observe"]["calibrate"]["corner_window_px"],
     script:
         "../scripts/calibrate.py"
 

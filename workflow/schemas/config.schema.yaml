@@ -130,7 +130,7 @@ properties:
     description: Image formation.
     type: object
     additionalProperties: false
-    required: [dot_diameter_mm, occluder_radius_mm, mirror_reflectance, lights, blur_sigma_px, noise_sigma, video_quality]
+    required: [dot_diameter_mm, occluder_radius_mm, mirror_reflectance, lights, blur_sigma_px, noise_sigma, video_quality, calibration_supersample]
     properties:
       dot_diameter_mm: {description: "ink dot diameter [mm]", type: number, exclusiveMinimum: 0, maximum: 10}
       occluder_radius_mm: {description: "radius of the teeth/tongue occluders [mm]", type: number, exclusiveMinimum: 0, maximum: 10}
@@ -149,6 +149,7 @@ properties:
       blur_sigma_px: {description: "Gaussian optical blur [px], 0 = off", type: number, minimum: 0, maximum: 10}
       noise_sigma: {description: "sensor noise [8-bit levels], 0 = off", type: number, minimum: 0, maximum: 50}
       video_quality: {description: "Motion-JPEG quality [1..100]", type: integer, minimum: 1, maximum: 100}
+      calibration_supersample: {description: "samples per pixel along each axis for the calibration images (pixel-area integration) [count, 1 = one sample]", type: integer, minimum: 1, maximum: 4}
   calibration:
     description: The calibration target and its poses.
     type: object
@@ -169,10 +170,16 @@ properties:
     description: What the paper's authors did to their footage (blind to ground truth).
     type: object
     additionalProperties: false
-    required: [split_column, corrections, track, triangulate, normalize]
+    required: [split_column, corrections, calibrate, track, triangulate, normalize]
     properties:
       split_column: {description: "first column of the direct view [px]", type: integer, minimum: 1}
       corrections: {description: "CSV of hand corrections frame,view,point,u,v (raw frame px); empty = none", type: string}
+      calibrate:
+        type: object
+        additionalProperties: false
+        required: [corner_window_px]
+        properties:
+          corner_window_px: {description: "half-size of the cornerSubPix window that refines each checkerboard corner [px]; 0 = keep findChessboardCornersSB's estimate", type: integer, minimum: 0, maximum: 30}
       track:
         type: object
         additionalProperties: false

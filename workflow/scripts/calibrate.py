@@ -8,7 +8,8 @@ from lipphys.io import save_json, setup_log
 smk = snakemake  # noqa: F821
 log = setup_log(smk.log[0])
 images = sorted(Path(smk.input.images).glob("*.png"))
-result = calibrate_images(images, smk.params.pattern, smk.params.square, smk.params.split)
+result = calibrate_images(images, smk.params.pattern, smk.params.square, smk.params.split,
+                          smk.params.corner_window)
 save_json(smk.output.cameras, result)
 log.info("calibrated from %d images: rms direct %.3f px, mirror %.3f px, f = %.1f px",
          result["n_images"], result["rms_direct"], result["rms_mirror"], result["K"][0, 0])
