@@ -79,8 +79,10 @@ observe:
     reacquire_radius: 12     # px, search half-size for a mark that was lost
     flow_window: 31          # px, Lucas-Kanade window for the motion prediction
     min_score: 0.6           # normalized correlation below this = lost
-    recent_min_score: 0.8    # the mark's latest look may stand in for frame 0's, above this
+    recent_min_score: 0.7    # the mark's latest look may stand in for frame 0's, above this
     max_jump_px: 6           # px from the prediction beyond which a match is implausible
+    max_layout_px: 20        # px; a lip mark farther than this from where its lip's affine
+                             # motion since frame 0 puts it is on another mark's dot
     min_separation_px: 5     # two tracks closer than this are one mark: the weaker yields
     max_dot_offset: 1.5      # px; a match farther than this from any detected ink dot is lost
     max_flow_px: 25          # px/frame; optical flow beyond this is a jump, not lip motion

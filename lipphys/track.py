@@ -35,6 +35,9 @@ N_POINTS = 17
 NOSE = 16
 
 
+TOPHAT_PER_DIAMETER = 1.6
+
+
 def view_images(frame_gray, split):
     """The direct and the flipped mirror view of one frame, each (H, W) float32.
 
@@ -191,7 +194,17 @@ def dot_peaks(img, size_px, contrast, ring_px):
     rv = np.clip(np.rint(vs[:, None] + ring_px * np.sin(ang)), 0, ink.shape[0] - 1).astype(int)
     prominence = ink[vs, us] - np.median(ink[rv, ru], axis=1)
     keep = prominence >= contrast
-    return np.column_stack([us[keep], vs[keep]]).astype(float)
+    us, vs = us[keep], vs[keep]
+    # Sub-pixel peaks (parabola through the neighbours along each axis).
+    H, W = ink.shape
+    inner = (us > 0) & (us < W - 1) & (vs > 0) & (vs < H - 1)
+    out = np.column_stack([us, vs]).astype(float)
+    u, v = us[inner], vs[inner]
+    for axis, (lo, hi) in enumerate((((v, u - 1), (v, u + 1)), ((v - 1, u), (v + 1, u)))):
+        a, b, c = ink[lo], ink[v, u], ink[hi]
+        den = a - 2 * b + c
+        out[inner, axis] += np.where(den < 0, 0.5 * (a - c) / np.where(den < 0, den, -1), 0.0)
+    return out
 
 
 def _local_peak(img, uv, radius):
@@ -206,14 +219,15 @@ def _local_peak(img, uv, radius):
     return np.array([x0 + ix + dx, y0 + iy + dy])
 
 
-def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2):
+def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_misfit=False):
     """Find and label the 17 marks of one view among candidate dots, from the known layout.
 
-    The nose is the top-most strong candidate. The 16 lip marks are matched to the model's
-    marker nodes (``model_marks``, the layout of ``lipphys.mesh.MARKER_SITES``) seen from a
-    range of yaw angles: for each, an affine map from the projected layout to the image and a
-    one-to-one assignment (Hungarian) are alternated; the best fit wins. Extra candidates
-    (shading, the mouth opening's edges) are simply left unassigned.
+    The 16 lip marks are matched to the model's marker nodes (``model_marks``, the layout of
+    ``lipphys.mesh.MARKER_SITES``) seen from a range of yaw angles: for each, an affine map
+    from the projected layout to the image and a one-to-one assignment (Hungarian) are
+    alternated; the best fit wins. Extra candidates (shading, the mouth opening's edges) are
+    simply left unassigned. The nose is the strongest candidate that sits where a nose can be:
+    above the fitted mouth and within its width of the mouth's centre line.
 
     Parameters
     ----------
@@ -229,15 +243,41 @@ def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2):
     -------
     (17, 2) ndarray
         Dots in mark order (16 = nose).
+    misfit : float
+        With ``return_misfit``: the layout fit's RMS residual, a fraction of the mouth width.
     """
-    from scipy.optimize import linear_sum_assignment
-
     dots = np.asarray(dots, dtype=float)
     if len(dots) < N_POINTS:
         raise ValueError(f"found {len(dots)} ink dots, expected at least {N_POINTS}")
-    strong = dots[: N_POINTS + 3]
-    nose = dots[np.flatnonzero((dots == strong[np.argmin(strong[:, 1])]).all(1))[0]]
-    cand = dots[~(dots == nose).all(1)]
+    # Try the strong candidates as the nose, the strongest first: a dark edge at the side of
+    # the nose ball can sit as high as the nose mark, but it is fainter than ink.
+    misfit = np.inf
+    for k in range(min(len(dots), N_POINTS + 3)):
+        nose = dots[k]
+        misfit, lips = _fit_layout(np.delete(dots, k, axis=0), model_marks, yaw_range_deg)
+        width = np.ptp(lips[:, 0])
+        if misfit <= max_residual and nose[1] < lips[:, 1].min() and \
+                abs(nose[0] - lips[:, 0].mean()) < width:
+            marks = np.concatenate([lips, nose[None]])
+            return (marks, misfit) if return_misfit else marks
+    if misfit > max_residual:
+        raise ValueError(f"the dots do not match the marker layout (misfit {misfit:.2f} of "
+                         f"the mouth width)")
+    raise ValueError("no ink dot above the mouth where the nose mark should be")
+
+
+def _fit_layout(cand, model_marks, yaw_range_deg):
+    """Best affine + one-to-one fit of the lip-mark layout to candidate dots over yaw.
+
+    Returns
+    -------
+    misfit : float
+        RMS residual as a fraction of the fitted mouth width.
+    lips : (16, 2) ndarray
+        The assigned candidates in mark order.
+    """
+    from scipy.optimize import linear_sum_assignment
+
     best = (np.inf, None)
     for yaw in np.radians(np.arange(-yaw_range_deg, yaw_range_deg + 1e-9, 5.0)):
         c, s = np.cos(yaw), np.sin(yaw)
@@ -260,10 +300,7 @@ def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2):
         res = np.sqrt(((pred[rows] - cand[cols]) ** 2).sum(1).mean()) / max(width, 1e-9)
         if res < best[0]:
             best = (res, cand[cols[np.argsort(rows)]])
-    if best[0] > max_residual:
-        raise ValueError(f"the dots do not match the marker layout (misfit {best[0]:.2f} of "
-                         f"the mouth width)")
-    return np.concatenate([best[1], nose[None]])
+    return best
 
 
 def _subpixel_peak(score, loc):
@@ -302,7 +339,8 @@ def match(img, template, centre, search):
     Returns
     -------
     uv : (2,) ndarray
-        Sub-pixel position of the template's centre (NaN if the window leaves the image).
+        Sub-pixel position of the template's centre; NaN if the window leaves the image or
+        the best score lies on the window's rim.
     score : float
     """
     r = template.shape[0] // 2
@@ -314,11 +352,136 @@ def match(img, template, centre, search):
         return np.array([np.nan, np.nan]), -1.0
     res = cv2.matchTemplate(img[y0:y1, x0:x1], template, cv2.TM_CCOEFF_NORMED)
     _, best, _, loc = cv2.minMaxLoc(res)
+    if not (0 < loc[0] < res.shape[1] - 1 and 0 < loc[1] < res.shape[0] - 1):
+        # The best score on the window's rim is the slope of a peak outside it, not a match.
+        return np.array([np.nan, np.nan]), float(best)
     dx, dy = _subpixel_peak(res, loc)
     return np.array([x0 + loc[0] + dx + r, y0 + loc[1] + dy + r]), float(best)
 
 
-def track_view(images, start, cfg, progress=None, dot_size_px=15):
+def layout_misfit(first, now, p, neighbours, exclude=()):
+    """Distance (px) of mark ``p`` from where its neighbours' affine motion since the first
+    frame puts it; NaN with fewer than three usable neighbours.
+
+    Parameters
+    ----------
+    first, now : (P, 2) ndarray
+        All marks in the first frame and now (NaN = not tracked).
+    p : int
+    neighbours : (N,) int ndarray
+        The marks that move with ``p``.
+    exclude : tuple of int
+        Marks not to use (the ones in question).
+    """
+    nb = [q for q in neighbours if q not in exclude and np.isfinite(now[q]).all()]
+    if len(nb) < 3:
+        return np.nan
+    return float(np.linalg.norm(carry_along(first[nb], now[nb], first[p]) - now[p]))
+
+
+def carry_along(before, after, point, min_spread=0.25, affine=True):
+    """Where ``point`` has gone if it moved as its neighbours did.
+
+    The least-squares affine map of the neighbours from ``before`` to ``after`` (it follows the
+    stretch of an opening mouth, which a mean shift misses), or their mean shift when they are
+    fewer than three or nearly collinear.
+
+    Parameters
+    ----------
+    before, after : (N, 2) ndarray
+        The neighbours' positions then and now.
+    point : (2,) ndarray
+        The point's position then.
+    min_spread : float
+        Smallest ratio of the neighbours' two spreads (singular values) for the affine map.
+    affine : bool
+        False: their mean shift only (for a point far outside them, as the nose is from the
+        lips, where an affine map extrapolates wildly).
+
+    Returns
+    -------
+    (2,) ndarray
+    """
+    before, after = np.asarray(before, float), np.asarray(after, float)
+    mean_b, mean_a = before.mean(axis=0), after.mean(axis=0)
+    if affine and len(before) >= 3:
+        sv = np.linalg.svd(before - mean_b, compute_uv=False)
+        if sv[1] > min_spread * sv[0]:
+            A, *_ = np.linalg.lstsq(before - mean_b, after - mean_a, rcond=None)
+            return mean_a + (np.asarray(point, float) - mean_b) @ A
+    return np.asarray(point, float) + mean_a - mean_b
+
+
+def measure(img, template, recent, guess, search, dots, cfg):
+    """Normalized-correlation measurement of one mark near one guess, and its verdict.
+
+    Parameters
+    ----------
+    img : (H, W) float32 ndarray
+    template : (2r+1, 2r+1) float32 ndarray
+        The mark's first-frame look.
+    recent : (2r+1, 2r+1) float32 ndarray or None
+        Its latest accepted look: when the first-frame template no longer fits (the mark is
+        foreshortened), this one, held to ``recent_min_score``, bridges.
+    guess : (2,) ndarray
+    search : int
+        Search half-size (px).
+    dots : (K, 2) ndarray
+        Ink dots found in this frame.
+    cfg : dict
+        ``min_score``, ``recent_min_score``, ``max_jump_px``, ``max_dot_offset``.
+
+    Returns
+    -------
+    pos : (2,) ndarray
+    score : float
+    status : int
+        OK, LOST (low score, off the image, or no ink dot there) or JUMP (too far from the
+        guess).
+    """
+    pos, s = match(img, template, guess, search)
+    if s < cfg["min_score"] and recent is not None:
+        pos2, s2 = match(img, recent, guess, search)
+        if s2 >= cfg["recent_min_score"]:
+            pos, s = pos2, s2
+    if not np.isfinite(pos).all() or s < cfg["min_score"]:
+        return pos, s, LOST
+    if np.linalg.norm(pos - guess) > cfg["max_jump_px"]:
+        return pos, s, JUMP
+    if len(dots) == 0 or np.linalg.norm(dots - pos, axis=1).min() > cfg["max_dot_offset"]:
+        return pos, s, LOST
+    return pos, s, OK
+
+
+def motion_neighbours(model_marks, tol=0.05):
+    """For each mark, the marks that move with it, from the model's marker layout.
+
+    A lip mark moves with its own lip (the lower one follows the jaw, the upper one does not);
+    a mouth corner with both; the nose with the upper lip (the head's motion).
+
+    Parameters
+    ----------
+    model_marks : (16, 3) ndarray
+        Marker nodes in model coordinates (y up; the mouth line at y = 0).
+    tol : float
+        Marks within this height of the mouth line are corners (model units).
+
+    Returns
+    -------
+    list of 17 int ndarrays
+        Index 16 is the nose.
+    """
+    y = np.asarray(model_marks, float)[:, 1]
+    upper, lower = np.flatnonzero(y > tol), np.flatnonzero(y < -tol)
+    out = []
+    for p in range(len(y)):
+        group = upper if y[p] > tol else lower if y[p] < -tol else np.concatenate([upper, lower])
+        out.append(group[group != p])
+    return out + [upper]
+
+
+def track_view(images, start, cfg, progress=None, dot_size_px=15, neighbours=None,
+               checked=None):
     """Track the marks of one view through a clip.
 
     The motion prediction for each frame is pyramidal Lucas-Kanade optical flow of the lip
@@ -336,12 +499,19 @@ def track_view(images, start, cfg, progress=None, dot_size_px=15):
     cfg : dict
         ``template_radius``, ``search_radius``, ``reacquire_radius``, ``flow_window``,
         ``min_separation_px``, ``max_dot_offset``, ``max_flow_px`` (px), ``min_score``,
-        ``recent_min_score``, ``max_jump_px``, ``dot_contrast``.
+        ``recent_min_score``, ``max_jump_px``, ``dot_contrast``, ``max_layout_px``.
     progress : callable, optional
         Called with the frame index.
     dot_size_px : int
         Top-hat disc of the per-frame dot check: a little larger than the view's dots, small
         enough to separate a dot from the mouth corner it touches.
+    neighbours : list of (N_p,) int ndarray, optional
+        The marks each mark moves with (``motion_neighbours``); while a mark is hidden it is
+        predicted from their motion since it was last seen (``carry_along``). Default: its
+        four nearest neighbours in the first frame.
+    checked : (P,) bool ndarray, optional
+        Marks whose place among their neighbours is checked every frame (no farther than
+        ``max_layout_px`` from where the neighbours' affine motion puts them). Default: all.
 
     Returns
     -------
@@ -364,11 +534,11 @@ def track_view(images, start, cfg, progress=None, dot_size_px=15):
     lk = dict(winSize=(win, win), maxLevel=3,
               criteria=(cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01))
     prev8 = np.clip(images[0], 0, 255).astype(np.uint8)
-    # While a mark is hidden, predict it from its nearest neighbours in the first frame: it
-    # moves as they have moved since it was last seen.
-    dist0 = np.linalg.norm(start[:, None] - start[None], axis=2)
-    np.fill_diagonal(dist0, np.inf)
-    neighbours = np.argsort(dist0, axis=1)[:, :4]
+    checked = np.ones(P, bool) if checked is None else np.asarray(checked, bool)
+    if neighbours is None:  # the four nearest in the first frame
+        dist0 = np.linalg.norm(start[:, None] - start[None], axis=2)
+        np.fill_diagonal(dist0, np.inf)
+        neighbours = np.argsort(dist0, axis=1)[:, :4]
     seen_at = np.zeros(P, dtype=int)  # frame of the last measurement
     for t in range(1, T):
         if progress is not None:
@@ -394,47 +564,71 @@ def track_view(images, start, cfg, progress=None, dot_size_px=15):
             nb = [q for q in neighbours[p] if np.isfinite(uv[t - 1, q]).all()
                   and np.isfinite(uv[seen_at[p], q]).all()]
             if nb:
-                shift = (uv[t - 1, nb] - uv[seen_at[p], nb]).mean(axis=0)
-                pred[p] = uv[seen_at[p], p] + shift + (pred[nb] - uv[t - 1, nb]).mean(axis=0)
+                pred[p] = carry_along(uv[seen_at[p], nb], pred[nb], uv[seen_at[p], p],
+                                      affine=checked[p])
+        seen_before = seen_at.copy()
         for p in range(P):
-            search = cfg["reacquire_radius"] if lost[p] else cfg["search_radius"]
-            pos, s = match(images[t], templates[p], pred[p], int(search))
-            if s < cfg["min_score"] and recent[p] is not None:
-                # The mark's look has changed (foreshortening): its latest appearance, held to
-                # a stricter score, bridges until the first-frame template fits again.
-                pos2, s2 = match(images[t], recent[p], pred[p], int(search))
-                if s2 >= cfg["recent_min_score"]:
-                    pos, s = pos2, s2
+            search = int(cfg["reacquire_radius"] if lost[p] else cfg["search_radius"])
+            # Where to look: the flow's prediction, and for a continuing track also where the
+            # mark was and where its last velocity takes it -- optical flow fails at a sudden
+            # reversal of the lips, and one wrong step would otherwise lose the mark.
+            guesses = [pred[p]]
+            if not lost[p]:
+                guesses.append(uv[t - 1, p])
+                if t >= 2 and np.isfinite(uv[t - 2, p]).all():
+                    guesses.append(2 * uv[t - 1, p] - uv[t - 2, p])
+            found = [measure(images[t], templates[p], recent[p], guesses[0], search, dots, cfg)]
+            # The other guesses are fallbacks: they must match as well as a recent look.
+            strict = dict(cfg, min_score=max(cfg["min_score"], cfg["recent_min_score"]))
+            found += [measure(images[t], templates[p], recent[p], g, search, dots, strict)
+                      for g in guesses[1:]]
+            pos, s, code = max(found, key=lambda m: (m[2] == OK, m[1]))
+            if code != OK:
+                pos, s, code = found[0]
             score[t, p] = s
-            if not np.isfinite(pos).all() or s < cfg["min_score"]:
-                status[t, p], lost[p] = LOST, True
+            if code != OK:
+                status[t, p], lost[p] = code, True
                 last[p] = pred[p]  # follow the flow while the mark is hidden
-                continue
-            if np.linalg.norm(pos - pred[p]) > cfg["max_jump_px"]:
-                status[t, p], lost[p] = JUMP, True
-                last[p] = pred[p]
-                continue
-            if len(dots) == 0 or np.linalg.norm(dots - pos, axis=1).min() > cfg["max_dot_offset"]:
-                status[t, p], lost[p] = LOST, True
-                last[p] = pred[p]
                 continue
             status[t, p] = REACQUIRED if lost[p] else OK
             lost[p] = False
             last[p] = uv[t, p] = pos
             seen_at[p] = t
             recent[p] = cut_template(images[t], pos, r)
+        def reject(q, t=t, pred=pred, seen_before=seen_before):
+            # A match taken back: the mark is lost since its previous sighting.
+            uv[t, q] = np.nan
+            status[t, q], lost[q] = JUMP, True
+            last[q], seen_at[q] = pred[q], seen_before[q]
+
         # Two marks never share a place: a match that lands on another mark's position is
-        # that mark, found again by the wrong track. The track that was not continuous
-        # (re-acquired) or scored lower gives way.
+        # that mark, found again by the wrong track. The track that sits worse among its
+        # neighbours, else the one that was not continuous (re-acquired) or scored lower,
+        # gives way.
         good = np.flatnonzero(np.isfinite(uv[t, :, 0]))
         d = np.linalg.norm(uv[t, good, None] - uv[t, None, good], axis=2)
         np.fill_diagonal(d, np.inf)
         for i, j in zip(*np.nonzero(np.triu(d < cfg["min_separation_px"])), strict=True):
             a, b = good[i], good[j]
-            key = [(status[t, q] == OK, score[t, q]) for q in (a, b)]
-            loser = b if key[0] >= key[1] else a
-            uv[t, loser] = np.nan
-            status[t, loser], lost[loser] = JUMP, True
+            if not (np.isfinite(uv[t, a]).all() and np.isfinite(uv[t, b]).all()):
+                continue
+            misfit = [layout_misfit(uv[0], uv[t], q, neighbours[q], (a, b)) if checked[q]
+                      else np.nan for q in (a, b)]
+            if np.isfinite(misfit).all() and abs(misfit[0] - misfit[1]) > cfg["max_jump_px"]:
+                loser = a if misfit[0] > misfit[1] else b
+            else:
+                key = [(status[t, q] == OK, score[t, q]) for q in (a, b)]
+                loser = b if key[0] >= key[1] else a
+            reject(loser)
+        # A mark that has strayed from where its neighbours' motion since the first frame
+        # puts it is on another mark's dot (the lips stretch, but not that much): flag the
+        # worst, then check again without it.
+        for _ in range(P):
+            tracked = [q for q in np.flatnonzero(checked) if np.isfinite(uv[t, q]).all()]
+            misfit = np.array([layout_misfit(uv[0], uv[t], q, neighbours[q]) for q in tracked])
+            if not len(tracked) or not np.nanmax(misfit, initial=0) > cfg["max_layout_px"]:
+                break
+            reject(tracked[int(np.nanargmax(misfit))])
         prev8 = cur8
     return uv, score, status
 
@@ -490,6 +684,56 @@ def apply_corrections(uv, status, corrections):
     return uv, status
 
 
+def label_first_frame(img, model_marks, contrast, edge, first_size_px=15):
+    """The 17 marks in the first frame of one view, and the size of its dots.
+
+    A first pass with a generous top-hat measures the dots' diameter d. The top-hat must
+    then be small enough to separate a mouth-corner dot from the dark corner it touches, yet
+    large enough to hold a whole dot: the labelling is repeated with discs of 1.2, 1.4 and
+    1.6 d and the one whose dots fit the marker layout best is kept.
+
+    Parameters
+    ----------
+    img : (H, W) float32 ndarray
+        The view image.
+    model_marks : (16, 3) ndarray
+    contrast : float
+        ``dot_contrast`` (grey levels).
+    edge : int
+        Column where the filled-in other half begins.
+
+    Returns
+    -------
+    start : (17, 2) ndarray
+    diameter : float
+        Median dot diameter (px).
+    """
+    H, W = img.shape
+
+    def attempt(size):
+        cand = find_dots(img, n_dots=2 * N_POINTS, contrast=contrast, size_px=size,
+                         return_area=True)
+        # Dark features cut by the image's border or by the filled-in other half are
+        # artefacts (the top-hat sees the edge of the face against the wall as ink).
+        cand = cand[(np.abs(cand[:, 0] - edge) > 12) & (cand[:, 0] > 12) & (cand[:, 0] < W - 13)
+                    & (cand[:, 1] > 12) & (cand[:, 1] < H - 13)]
+        start, misfit = label_dots(cand[:, :2], model_marks, return_misfit=True)
+        rows = [int(np.argmin(np.linalg.norm(cand[:, :2] - p, axis=1))) for p in start]
+        return misfit, start, 2 * np.sqrt(np.median(cand[rows, 2]) / np.pi)
+
+    _, start, diameter = attempt(first_size_px)
+    sizes = sorted({int(round(f * diameter)) | 1 for f in (1.2, 1.4, 1.6)})
+    tries = []
+    for size in sizes:
+        try:
+            tries.append(attempt(size))
+        except ValueError:
+            continue
+    if tries:
+        _, start, diameter = min(tries, key=lambda m: m[0])
+    return start, diameter
+
+
 def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None):
     """Track all 17 marks in both views of a clip.
 
@@ -519,25 +763,19 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
     status = np.zeros((T, N_POINTS, 2), dtype=np.int8)
     for v in range(2):
         imgs = [pair[v] for pair in views]
-        # Detect and label twice: the first pass measures this view's dot size, the second
-        # uses a top-hat matched to it (separates dots from the mouth corner they touch).
         edge = split if v == 0 else frames.shape[2] - 1 - split
-        size = 15
-        for _ in range(2):
-            cand = find_dots(imgs[0], n_dots=2 * N_POINTS, contrast=cfg["dot_contrast"],
-                             size_px=size, return_area=True)
-            cand = cand[np.abs(cand[:, 0] - edge) > 12]  # artefacts of the filled-in half
-            try:
-                start = label_dots(cand[:, :2], model_marks)
-            except ValueError as err:
-                raise ValueError(f"first frame, {VIEWS[v]} view: {err}; the marks must all "
-                                 f"be visible in frame 0") from err
-            rows = [int(np.argmin(np.linalg.norm(cand[:, :2] - p, axis=1))) for p in start]
-            diameter = 2 * np.sqrt(np.median(cand[rows, 2]) / np.pi)
-            size = int(round(1.6 * diameter)) | 1
+        try:
+            start, diameter = label_first_frame(imgs[0], model_marks, cfg["dot_contrast"],
+                                                edge)
+        except ValueError as err:
+            raise ValueError(f"first frame, {VIEWS[v]} view: {err}; the marks must all be "
+                             f"visible in frame 0") from err
+        size = int(round(TOPHAT_PER_DIAMETER * diameter)) | 1
         start = refine_centres(ink_map(imgs[0], size), start, 0.6 * diameter)
         log.info("%s view: ink dots about %.1f px across", VIEWS[v], diameter)
         u, s, st = track_view(imgs, start, cfg, dot_size_px=size,
+                              neighbours=motion_neighbours(model_marks),
+                              checked=np.arange(N_POINTS) < len(model_marks),
                               progress=(lambda t, v=v: progress(v, t)) if progress else None)
         uv[:, :, v], score[:, :, v], status[:, :, v] = u, s, st
     apply_corrections(uv, status, corrections)

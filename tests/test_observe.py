@@ -199,8 +199,8 @@ def dot_image(centre, size=(120, 160), radius=4.0):
 
 
 TRACK_CFG = {"template_radius": 7, "search_radius": 6, "reacquire_radius": 12,
-             "flow_window": 31, "min_score": 0.6, "recent_min_score": 0.8, "max_jump_px": 6,
-             "min_separation_px": 5,
+             "flow_window": 31, "min_score": 0.6, "recent_min_score": 0.7, "max_jump_px": 6,
+             "max_layout_px": 20, "min_separation_px": 5,
              "max_dot_offset": 1.5, "max_flow_px": 25, "dot_contrast": 25}
 
 
@@ -213,6 +213,60 @@ def test_tracking_follows_subpixel_path_and_flags_disappearance():
     assert err.max() < 0.1
     assert np.isnan(uv[20:, 0]).all()
     assert (status[20:, 0] != track.OK).all()
+
+
+def test_carry_along_follows_an_affine_stretch_and_falls_back_to_a_shift(rng):
+    before = rng.uniform(0, 50, (6, 2))
+    A, b = np.array([[1.1, 0.05], [-0.02, 1.3]]), np.array([4.0, -7.0])
+    point = np.array([20.0, 30.0])
+    np.testing.assert_allclose(track.carry_along(before, before @ A + b, point), point @ A + b,
+                               atol=1e-9)
+    # Collinear neighbours cannot fix an affine map: their mean shift, exactly.
+    line = np.column_stack([np.arange(4.0), 2 * np.arange(4.0)])
+    moved = line @ A + b
+    np.testing.assert_allclose(track.carry_along(line, moved, point),
+                               point + moved.mean(0) - line.mean(0))
+    np.testing.assert_allclose(track.carry_along(before, before @ A + b, point, affine=False),
+                               point + (before @ A + b).mean(0) - before.mean(0))
+
+
+def test_layout_misfit_spots_a_mark_on_another_lip(lip):
+    """A mark that moves with its lip fits; one sitting on a mark of the other lip does not."""
+    marks = lip.nodes[lip.markers]
+    groups = track.motion_neighbours(marks)
+    upper = [p for p in range(16) if marks[p, 1] > 0.05]
+    assert all(set(groups[p]) <= set(upper) for p in upper)
+    first = np.concatenate([marks[:, :2] * [100, -100] + [640, 360], [[640, 250]]])
+    now = first.copy()
+    lower = marks[:, 1] < -0.05
+    now[np.flatnonzero(lower)] += [0, 30]  # the jaw opens: the lower lip moves down
+    one_lip = np.flatnonzero(np.abs(marks[:, 1]) > 0.05)
+    assert all(track.layout_misfit(first, now, p, groups[p]) < 1e-6 for p in one_lip)
+    # A corner moves with both lips, halfway here; the lips' joint affine map is close.
+    corner = int(np.flatnonzero(np.abs(marks[:, 1]) <= 0.05)[0])
+    halfway = now.copy()
+    halfway[corner] += [0, 15]
+    assert track.layout_misfit(first, halfway, corner, groups[corner]) < 10
+    swapped = now.copy()
+    swapped[8] = now[10]  # mark 8 (upper) found on mark 10's dot (lower)
+    assert track.layout_misfit(first, swapped, 8, groups[8]) > 25
+
+
+def test_match_on_the_window_rim_is_no_match():
+    img = dot_image((60.0, 50.0))
+    template = track.cut_template(img, (60.0, 50.0), 7)
+    pos, s = track.match(img, template, np.array([60.0, 50.0]), 6)
+    np.testing.assert_allclose(pos, [60.0, 50.0], atol=0.05)
+    # The dot 9 px right of the guess, the window 6 px: the best score lies on the rim.
+    pos, s = track.match(img, template, np.array([51.0, 50.0]), 6)
+    assert np.isnan(pos).all()
+
+
+def test_dot_peaks_are_subpixel():
+    img = dot_image((60.3, 50.7))
+    peaks = track.dot_peaks(img, 13, 25, 8)
+    assert len(peaks) == 1
+    np.testing.assert_allclose(peaks[0], [60.3, 50.7], atol=0.15)
 
 
 def test_corrections_override_and_bad_entries(tmp_path):
