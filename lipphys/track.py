@@ -35,6 +35,8 @@ N_POINTS = 17
 NOSE = 16
 
 
+#: Top-hat disc of the per-frame dot check, in dot diameters: room for the whole dot, small
+#: enough to keep it apart from the mouth corner it touches.
 TOPHAT_PER_DIAMETER = 1.6
 
 
