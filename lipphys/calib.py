@@ -260,13 +260,16 @@ def detect_rig_corners(paths, pattern, split, window_px=5):
 
 
 def physical_order(pts, gray, pattern):
-    """Order detected corners so that corner 0 is the physical board's first corner.
+    """Order detected corners the same way in every image and view.
 
-    A detector may return the corners of a checkerboard in either of two opposite orders. The
-    board is not symmetric under a half turn when it has an even number of squares one way
-    and an odd number the other (as ours): the square diagonally before corner 0 is black.
-    The test runs in an image where the board looks unmirrored (the direct view, or the
-    flipped mirror view).
+    A detector may return the corners of a checkerboard in either of two orders a half turn
+    apart. The board is not symmetric under a half turn when it has an even number of squares
+    one way and an odd number the other (as ours): the order kept is the one with a black
+    square diagonally before corner 0. The test runs in an image where the board looks
+    unmirrored (the direct view, or the flipped mirror view). Corner 0 is then a fixed
+    physical corner, though not necessarily the board's own first one: ``findChessboardCornersSB``
+    numbers rows down the image, so a board printed with y up is labelled turned over -- a
+    proper rigid pose of the same plane, which calibration accepts.
 
     Parameters
     ----------

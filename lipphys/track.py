@@ -542,6 +542,8 @@ def track_view(images, start, cfg, progress=None, dot_size_px=15, neighbours=Non
         np.fill_diagonal(dist0, np.inf)
         neighbours = np.argsort(dist0, axis=1)[:, :4]
     seen_at = np.zeros(P, dtype=int)  # frame of the last measurement
+    # Fallback guesses (see below) must match as well as a recent look does.
+    strict = dict(cfg, min_score=max(cfg["min_score"], cfg["recent_min_score"]))
     for t in range(1, T):
         if progress is not None:
             progress(t)
@@ -566,6 +568,7 @@ def track_view(images, start, cfg, progress=None, dot_size_px=15, neighbours=Non
             nb = [q for q in neighbours[p] if np.isfinite(uv[t - 1, q]).all()
                   and np.isfinite(uv[seen_at[p], q]).all()]
             if nb:
+                # Unchecked marks (the nose) lie outside their neighbours: shift only.
                 pred[p] = carry_along(uv[seen_at[p], nb], pred[nb], uv[seen_at[p], p],
                                       affine=checked[p])
         seen_before = seen_at.copy()
@@ -580,8 +583,6 @@ def track_view(images, start, cfg, progress=None, dot_size_px=15, neighbours=Non
                 if t >= 2 and np.isfinite(uv[t - 2, p]).all():
                     guesses.append(2 * uv[t - 1, p] - uv[t - 2, p])
             found = [measure(images[t], templates[p], recent[p], guesses[0], search, dots, cfg)]
-            # The other guesses are fallbacks: they must match as well as a recent look.
-            strict = dict(cfg, min_score=max(cfg["min_score"], cfg["recent_min_score"]))
             found += [measure(images[t], templates[p], recent[p], g, search, dots, strict)
                       for g in guesses[1:]]
             pos, s, code = max(found, key=lambda m: (m[2] == OK, m[1]))
