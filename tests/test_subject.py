@@ -76,3 +76,29 @@ def test_the_surface_subject_can_be_filmed_and_its_dots_land_on_the_marks(surfac
             continue
         iu, iv = int(round(u)), int(round(v))
         assert ink[iv - 1:iv + 2, iu - 1:iu + 2].any(), f"no ink at mark {m} ({u:.0f}, {v:.0f})"
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3, 4])
+def test_the_marks_are_painted_apart_and_near_their_sites(lip, seed):
+    rng = stage_rng(seed, "speaker")
+    a = subject.anatomy(rng, 1.0)
+    site = subject.node_params()[lip.markers]
+    unspaced = subject.mark_params(lip.markers, copy.deepcopy(rng), a, 0.0)
+    spaced = subject.mark_params(lip.markers, rng, a, 4.4)
+    for marks, least in ((spaced, 4.4 * 0.999), (unspaced, 0.0)):
+        pts = subject.lip_surface(marks[:, 0], marks[:, 1], a)
+        d = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+        assert d[np.triu_indices(16, 1)].min() >= least
+        assert ((marks[:, 1] >= 0.04 - 1e-9) & (marks[:, 1] <= 0.7 + 1e-9)).all()  # vermilion
+    # The rule moves the crowded marks only; without it (spacing 0) nothing moves from the
+    # person's jittered spots, which are off their sites.
+    moved = np.linalg.norm((spaced - unspaced) * [a["half_width"], 10.0], axis=1)
+    assert np.median(moved) < 0.3 and moved.max() < 5.0, moved.round(2)
+    assert (np.linalg.norm((unspaced - site) * [a["half_width"], 10.0], axis=1) > 0.3).all()
+
+
+def test_marks_that_cannot_be_spaced_say_which(lip):
+    rng = stage_rng(1, "speaker")
+    a = subject.anatomy(rng, 1.0)
+    with pytest.raises(ValueError, match=r"cannot be kept 15.0 mm apart .*marks \d+-\d+"):
+        subject.mark_params(lip.markers, rng, a, 15.0)

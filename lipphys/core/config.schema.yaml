@@ -28,7 +28,7 @@ properties:
     type: object
     additionalProperties: false
     required: [n_frames, fps, utterance, token_ms, coarticulation, variation, scale_mm,
-               shape_amplitude_mm, subject, asymmetry_mm, jaw_pivot_mm, nose_mm, head_rotation_deg,
+               shape_amplitude_mm, subject, asymmetry_mm, min_mark_spacing_mm, jaw_pivot_mm, nose_mm, head_rotation_deg,
                head_translation_mm, occlusion, face, protrusion_mm]
     properties:
       n_frames: {description: "frames in the clip [count, paper 150]", type: integer, minimum: 2, maximum: 10000}
@@ -60,6 +60,7 @@ properties:
         description: "the skin around the lips: ring (grown straight out from the lips' border, receding) or anatomical (a bounded face: cheeks, philtrum, nasolabial folds, chin; moving with the lips and the jaw, lipphys.synth.surfaces.face_relief)"
         enum: [ring, anatomical]
       asymmetry_mm: {description: "left-right asymmetry of the surface subject (width, corner height) [mm]", type: number, minimum: 0, maximum: 5}
+      min_mark_spacing_mm: {description: "surface subject: the ink marks are painted at least this far apart, centre to centre, on the rest lips (a person leaves room between dots; twice render.dot_diameter_mm leaves a dot's width between them) [mm]", type: number, minimum: 0, maximum: 8}
       jaw_pivot_mm:
         description: "a point on the jaw axis (parallel to x), head coordinates [mm]"
         type: array

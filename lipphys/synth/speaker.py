@@ -321,7 +321,7 @@ def surface_subject(marker_nodes, cfg, rng):
     a = subject.anatomy(rng, cfg["asymmetry_mm"])
     grid, faces = subject.surface_grid()
     nodes = subject.node_params()
-    marks = subject.mark_params(marker_nodes, rng, half_width=a["half_width"])
+    marks = subject.mark_params(marker_nodes, rng, a, cfg["min_mark_spacing_mm"])
     eps = 1e-3
     params = np.concatenate([grid, nodes, marks, marks + [eps, 0], marks + [0, eps]])
     rest = subject.lip_surface(params[:, 0], params[:, 1], a)

@@ -126,22 +126,62 @@ def node_params():
     return np.column_stack([2 * np.pi * k / mesh.N_RING, NODE_TAU[j]])
 
 
-def mark_params(marker_nodes, rng, spread_mm=0.8, half_width=23.0):
+def mark_params(marker_nodes, rng, a, min_spacing_mm, spread_mm=0.8):
     """Where the ink marks are painted: near the model's marker sites, as a person would
-    put them, but not on them -- each off by about ``spread_mm`` along the lip, and kept on
-    the vermilion (tau in 0.04..0.7).
+    put them, but not on them -- each off by about ``spread_mm`` along the lip, kept on the
+    vermilion (tau in 0.04..0.7), and no two closer than ``min_spacing_mm`` centre to centre
+    on the rest lips (a person leaves room between dots so that each stays a dot of its own;
+    on real-sized lips the model's sites crowd at the corners and across the closed mouth).
+
+    The spacing is met by moving the jittered marks as little as possible (least squares in
+    mm along and across the lip, ``scipy.optimize.least_squares``); where it cannot be met
+    on the vermilion, a ``ValueError`` says which marks.
+
+    Parameters
+    ----------
+    marker_nodes : (16,) int ndarray
+    rng : numpy.random.Generator
+    a : dict
+        From ``anatomy``.
+    min_spacing_mm : float
 
     Returns
     -------
     (16, 2) ndarray
+        ``theta, tau`` of each mark.
     """
+    from scipy.optimize import least_squares
+
+    half_width = a["half_width"]
     p = node_params()[marker_nodes]
     d_theta = rng.normal(scale=spread_mm / half_width, size=len(p))
     d_tau = rng.normal(scale=spread_mm / 10.0, size=len(p))
     # At least a third of a millimetre away from the site itself.
     d_theta = np.where(np.abs(d_theta) < 0.35 / half_width,
                        np.sign(d_theta + 1e-12) * 0.35 / half_width, d_theta)
-    return np.column_stack([p[:, 0] + d_theta, np.clip(p[:, 1] + d_tau, 0.04, 0.7)])
+    wanted = np.column_stack([p[:, 0] + d_theta, np.clip(p[:, 1] + d_tau, 0.04, 0.7)])
+    # Parameter steps in about-mm units: theta by the half width, tau by a lip height.
+    unit = np.array([half_width, 10.0])
+    i, j = np.triu_indices(len(wanted), 1)
+
+    def crowding(params):
+        pts = lip_surface(params[:, 0], params[:, 1], a)
+        return np.maximum(min_spacing_mm - np.linalg.norm(pts[i] - pts[j], axis=1), 0.0)
+
+    def residuals(x):
+        params = x.reshape(-1, 2)
+        return np.concatenate([((params - wanted) * unit).ravel(), 30.0 * crowding(params)])
+
+    lo = np.column_stack([np.full(len(wanted), -np.inf), np.full(len(wanted), 0.04)]).ravel()
+    hi = np.column_stack([np.full(len(wanted), np.inf), np.full(len(wanted), 0.7)]).ravel()
+    marks = least_squares(residuals, wanted.ravel(), bounds=(lo, hi)).x.reshape(-1, 2)
+    short = crowding(marks) > 0.05 * min_spacing_mm
+    if short.any():
+        pairs = ", ".join(f"{i[k]}-{j[k]}" for k in np.flatnonzero(short))
+        raise ValueError(f"the ink marks cannot be kept {min_spacing_mm} mm apart on the "
+                         f"vermilion (marks {pairs}): speaker.min_mark_spacing_mm too large "
+                         f"for these lips")
+    return marks
 
 
 def surface_weights(params, corner_blend=0.15):
