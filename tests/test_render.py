@@ -346,6 +346,32 @@ def test_shading_normals_are_vtks_and_turn_with_the_head(config, lip, setup):
         np.testing.assert_allclose(given, vtk_own, atol=1e-5)
 
 
+def test_posing_without_shading_moves_the_same_vertices(config, lip, setup):
+    """The box pass poses the scene without its normals (``shading=False``): every vertex
+    lands where the shaded pose puts it, the normals stay as they were, and a pose with a
+    new nose mark builds the nose for it."""
+    truth, _, _ = setup
+    geometry = surfaces.LipGeometry(truth, lip.markers)
+    speaker = render.SpeakerScene(config["render"], geometry)
+    shaded, bare = [], []
+    for f, out, shading in ((40, shaded, True), (80, shaded, True), (40, bare, False)):
+        lips = geometry.lips(f)
+        speaker.set_pose(lips, truth["head_R"][f], truth["head_t"][f], truth["nose_head"],
+                         *geometry.marks(f, lips), truth["mouth_occluded"][f, :16, 0],
+                         shading=shading)
+        out.append((render.scene_points(speaker),
+                    np.asarray(speaker.lips.point_data["Normals"]).copy()))
+    np.testing.assert_array_equal(bare[0][0], shaded[0][0])
+    np.testing.assert_array_equal(bare[0][1], shaded[1][1])  # frame 80's normals kept
+    f = 40
+    lips = geometry.lips(f)
+    moved = truth["nose_head"] + [0.0, 2.0, 0.0]
+    speaker.set_pose(lips, truth["head_R"][f], truth["head_t"][f], moved,
+                     *geometry.marks(f, lips), truth["mouth_occluded"][f, :16, 0])
+    nose = surfaces.nose_surface(moved)[0] @ truth["head_R"][f].T + truth["head_t"][f]
+    np.testing.assert_allclose(np.asarray(speaker.nose.points), nose, atol=1e-9)
+
+
 def test_the_nose_carries_its_mark_flat_on_its_tip():
     """The nose is one closed surface, as wide across the alae as measured noses (about
     41 mm), standing 18-24 mm out of the face at its tip; the mark is one of its vertices,

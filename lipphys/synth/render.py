@@ -262,7 +262,10 @@ class SpeakerScene:
                          "lips": lip_albedo(rng, LIP_RGB, cfg["lip_texture_contrast"])}
         self.dots = mesh.to_polydata(np.zeros((N_POINTS * (DOT_SIDES + 1), 3)),
                                      disc_faces(N_POINTS))
-        nose, _, nose_faces, _ = nose_surface(geometry.truth["nose_head"])
+        # The nose is rigid: made once here for the clip's nose mark, posed by set_pose.
+        self._nose_head = np.array(geometry.truth["nose_head"], float)
+        self._nose_shape = nose_surface(self._nose_head)
+        nose, _, nose_faces, _ = self._nose_shape
         self.nose = mesh.to_polydata(np.zeros((len(nose), 3)), nose_faces)
         self.nose.active_texture_coordinates = planar_tcoords(nose)
         self.cavity = mesh.to_polydata(np.zeros((2 * len(geometry.inner) + 1, 3)),
@@ -300,7 +303,8 @@ class SpeakerScene:
             (self.occluders, dict(color=rgb(TEETH_RGB), **spec)),
         ]
 
-    def set_pose(self, lips, head_R, head_t, nose_head, marks, mark_normals, occluded):
+    def set_pose(self, lips, head_R, head_t, nose_head, marks, mark_normals, occluded,
+                 shading=True):
         """Move every mesh to one frame.
 
         Parameters
@@ -317,6 +321,9 @@ class SpeakerScene:
             Marks the teeth or the tongue hide this frame (``truth["mouth_occluded"]``): an
             occluder is drawn over each. Marks that a view cannot see for its geometry
             (grazing, behind the lips) need none, and must stay visible in the other view.
+        shading : bool
+            Set the smooth-shading normals too; false: only the vertices move (where the
+            scene is only measured, ``footage_boxes``).
         """
         def world(p):
             return p @ head_R.T + head_t
@@ -324,18 +331,23 @@ class SpeakerScene:
         # Smooth shading from normals given here, once for both views (pyvista would
         # recompute them in each view's pipeline).
         self.lips.points = world(lips)
-        self.lips.point_data.active_normals = vertex_normals(
-            np.asarray(self.lips.points), self._lip_faces, area_weighted=False)
         self.skin.points = world(self.geometry.skin(lips))
-        self.skin.point_data.active_normals = vertex_normals(
-            np.asarray(self.skin.points), self._skin_faces, area_weighted=False)
-        nose, nose_normals, _, nose_n = nose_surface(nose_head)
+        if shading:
+            self.lips.point_data.active_normals = vertex_normals(
+                np.asarray(self.lips.points), self._lip_faces, area_weighted=False)
+            self.skin.point_data.active_normals = vertex_normals(
+                np.asarray(self.skin.points), self._skin_faces, area_weighted=False)
+        nose_head = np.asarray(nose_head, float)
+        if not np.array_equal(nose_head, self._nose_head):
+            self._nose_head, self._nose_shape = nose_head.copy(), nose_surface(nose_head)
+        nose, nose_normals, _, nose_n = self._nose_shape
         centres = np.concatenate([marks, nose_head[None]])
         dot_n = np.concatenate([mark_normals, nose_n[None]])
         r = 0.5 * float(self.cfg["dot_diameter_mm"])
         self.dots.points = world(disc_points(centres, dot_n, r))
         self.nose.points = world(nose)
-        self.nose.point_data.active_normals = nose_normals @ head_R.T
+        if shading:
+            self.nose.point_data.active_normals = nose_normals @ head_R.T
         self.cavity.points = world(self.geometry.mouth(lips))
         occ_r = float(self.cfg["occluder_radius_mm"])
         cen = np.where(occluded[:, None],
@@ -343,7 +355,8 @@ class SpeakerScene:
                        np.array(PARKED_MM))
         self.occluders.points = world((cen[:, None] + occ_r * self.occ_template[None])
                                       .reshape(-1, 3))
-        self.occluders.point_data.active_normals = self.occ_normals @ head_R.T
+        if shading:
+            self.occluders.point_data.active_normals = self.occ_normals @ head_R.T
         self.occluders_in_use = np.repeat(occluded, len(self.occ_template))
 
 
@@ -371,7 +384,8 @@ def footage_boxes(truth, geometry, scene, camera, mirror):
     for f in range(len(truth["head_R"])):
         lips = geometry.lips(f)
         scene.set_pose(lips, truth["head_R"][f], truth["head_t"][f], truth["nose_head"],
-                       *geometry.marks(f, lips), truth["mouth_occluded"][f, :N_LIP_MARKS, 0])
+                       *geometry.marks(f, lips), truth["mouth_occluded"][f, :N_LIP_MARKS, 0],
+                       shading=False)
         points.append(scene_points(scene))
     return board_boxes(camera, mirror, points)
 
