@@ -20,8 +20,9 @@ from scipy.interpolate import CubicSpline
 
 from lipphys.model import mesh
 
-#: The surface's own sampling: around the mouth and across the lip (25x the model's ring).
-N_THETA, N_TAU = 157, 33
+#: The surface's own sampling: around the mouth and across the lip (4125 vertices, 20.2x the
+#: model's 204 nodes; at 157 x 33, 25x, the footage took 1 s longer to render).
+N_THETA, N_TAU = 125, 33
 #: Across-lip profile: radial offset from the mouth line (in lip heights) and depth (in lip
 #: depths), at control values of tau; a smooth spline in between.
 _TAU_K = np.array([0.0, 0.08, 0.25, 0.45, 0.62, 0.75, 0.88, 1.0])
