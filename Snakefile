@@ -16,8 +16,10 @@ report: "workflow/report/workflow.rst"
 OVERRIDES = workflow.config_settings.overwrite_config
 config.update(complete_config(OVERRIDES, "config.yaml"))
 # The stage checks (a simulated performance per config) run once, in the process that plans
-# the DAG; a job re-reading this file on a cluster node checks the schema only.
-CHECKS = SYNTH_CHECKS + OBSERVE_CHECKS if workflow.is_main_process else ()
+# the DAG; a job re-reading this file on a cluster node checks the schema only, and so does a
+# call that only draws the DAG (LIPPHYS_DAG_ONLY=1: the book's rule graph, 5 s of checks).
+CHECKS = (SYNTH_CHECKS + OBSERVE_CHECKS if workflow.is_main_process
+          and os.environ.get("LIPPHYS_DAG_ONLY") != "1" else ())
 validate_config(config, checks=CHECKS, overrides=OVERRIDES)
 validate_points(config, checks=CHECKS)  # every study point, the same way
 

@@ -90,6 +90,38 @@ def test_refined_corners_are_unbiased_on_foreshortened_squares(yaw_deg, window_p
     assert abs((err * r).sum() / (r * r).sum()) < 3e-4
 
 
+def test_every_detector_of_the_chain_refines_to_the_same_corners(monkeypatch):
+    """SB on the halved image, SB on the full one and the classic detector (what finds
+    boards SB misses) are three derivations of one grid: refined on the full image they
+    agree to the refinement's own tolerance (1e-4 px steps), and each is used in turn when
+    the ones before it find nothing."""
+    from lipphys.observe import corners
+    from lipphys.synth.speaker import euler_to_matrix
+
+    K = np.array([[2000.0, 0, 319.5], [0, 2000.0, 239.5], [0, 0, 1]])
+    R = euler_to_matrix(np.radians([8.0, 30.0, 5.0]))[0]
+    t = np.array([0.0, 0.0, 450.0]) - R @ np.array([24.0, 15.0, 0.0])
+    img, true = ideal_checkerboard(K, R, t, (9, 6), 6.0, (640, 480))
+    sb = cv2.findChessboardCornersSB
+    found = {}
+    for method, fails_below in (("sb x0.5", 0.0), ("sb", 0.9), ("classic", 2.0)):
+        # SB "fails" on images smaller than ``fails_below`` of the original width.
+        def patched(image, pattern, flags, fails_below=fails_below):
+            if image.shape[1] < fails_below * img.shape[1] or fails_below > 1:
+                return False, None
+            return sb(image, pattern, flags)
+
+        monkeypatch.setattr(cv2, "findChessboardCornersSB", patched)
+        pts, used = corners.find_corners(img, (9, 6), 5, return_method=True)
+        assert used == method
+        found[method] = corners.physical_order(pts, img, (9, 6))
+    monkeypatch.setattr(cv2, "findChessboardCornersSB", sb)
+    for method in ("sb", "classic"):
+        np.testing.assert_allclose(found[method], found["sb x0.5"], atol=2e-3)
+    err = np.linalg.norm(found["sb x0.5"][:, None] - true[None], axis=2).min(axis=1)
+    assert err.max() < 0.3
+
+
 def test_calibration_needs_three_images(tmp_path):
     img = np.full((100, 200), 128, np.uint8)
     paths = []

@@ -74,3 +74,17 @@ def test_the_corrections_file_is_an_input_of_tracking(pipeline, tmp_path):
     csv.unlink()
     res = snakemake(work, "-n", tracks, "--config", override, check=False)
     assert res.returncode != 0 and "corrections.csv" in res.stdout + res.stderr
+
+
+def test_only_a_call_that_draws_the_dag_skips_the_stage_checks(tmp_path, monkeypatch):
+    """A rig that cannot film the face stops the run before any job (the stage checks);
+    drawing the DAG (LIPPHYS_DAG_ONLY=1, the book's rule graph) does not simulate, so it
+    draws the same graph."""
+    shutil.copy(REPO / "config.yaml", tmp_path)
+    bad = "rig={mirror: {half_size_mm: [6.0, 6.0]}}"
+    res = snakemake(tmp_path, "-n", "--config", bad, check=False)
+    assert res.returncode != 0 and "mirror view cannot see" in res.stdout + res.stderr
+    monkeypatch.setenv("LIPPHYS_DAG_ONLY", "1")
+    res = snakemake(tmp_path, "--rulegraph", "--config", bad, check=False)
+    assert res.returncode == 0, res.stderr[-2000:]
+    assert "rule all" in res.stdout or "label = \"all\"" in res.stdout

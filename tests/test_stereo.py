@@ -41,8 +41,12 @@ def test_every_pair_is_used_and_fits_to_a_third_of_a_pixel(result):
     out, _ = result
     assert len(LEFT) == len(RIGHT) == 13
     assert out["n_pairs"] == 13 and len(out["pairs_used"]) == 13 and not out["pairs_rejected"]
-    # SB misses some close-ups; the classic detector finds them.
-    assert any("classic" in d for p in out["pairs_used"] for d in p["detector"])
+    # SB at full size misses the close-ups (left04, left05); on the image halved it finds them.
+    detectors = [d for p in out["pairs_used"] for d in p["detector"]]
+    assert set(detectors) <= {"sb x0.5", "sb", "classic", "classic x2"}
+    close_ups = [p["detector"][0] for p in out["pairs_used"]
+                 if Path(p["left"]).name in ("left04.jpg", "left05.jpg")]
+    assert close_ups == ["sb x0.5", "sb x0.5"]
     assert out["rms"] < 0.3 and out["left"]["rms"] < 0.3 and out["right"]["rms"] < 0.3
     assert out["image_size"] == [640, 480]
     for key in ("R", "T", "E", "F"):

@@ -59,10 +59,11 @@ def build_book(book_dir, results_dir, out_dir, snakefile=None, config=None, log=
 
         (src / "config_used.yaml").write_text(yaml.safe_dump(dict(config), sort_keys=False))
     if snakefile is not None:
+        # Only the DAG's shape: the stage checks passed when the results were made.
         graph = subprocess.run(
             [str(Path(sys.executable).with_name("snakemake")), "--snakefile", str(snakefile),
              "--directory", str(results_dir.parent), "--rulegraph", "--nolock", "--quiet"],
-            capture_output=True, text=True)
+            capture_output=True, text=True, env=dict(os.environ, LIPPHYS_DAG_ONLY="1"))
         (src / "rulegraph.dot").write_text(graph.stdout if graph.returncode == 0 else "")
     env = dict(os.environ, LIPPHYS_RESULTS=str(results_dir), PYDEVD_DISABLE_FILE_VALIDATION="1")
     jb = Path(sys.executable).with_name("jupyter-book")
