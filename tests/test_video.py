@@ -54,3 +54,35 @@ def test_split_views_fills_the_other_half_and_flips_the_mirror(rng):
     assert mirror.flags.c_contiguous
     d8, m8 = split_views(frame.astype(np.uint8), 4, fill=128)
     assert d8.dtype == np.uint8 and (d8[:, :4] == 128).all() and (m8[:, :6] == 128).all()
+
+
+def test_grey_frames_are_the_jpeg_luma_and_other_videos_are_converted(tmp_path, rng):
+    """Grey frames of our Motion-JPEG footage come from each frame's compressed bytes (the
+    JPEG's own luma); a video of another codec is decoded and converted. Both are the grey
+    of the colour frames to within the codec's rounding."""
+    from lipphys.core.video import _read_decoded, _read_jpeg_luma, write_video
+
+    frames = [np.clip(rng.normal(120, 40, (48, 64, 3)), 0, 255).astype(np.uint8)
+              for _ in range(4)]
+    mjpg = tmp_path / "v.avi"
+    write_video(mjpg, frames, 30, 95)
+    luma, n = _read_jpeg_luma(mjpg, None)
+    assert n == 4
+    grey = video.read_video(mjpg)
+    np.testing.assert_array_equal(grey, np.stack([luma[k] for k in range(4)]))
+    converted, _ = _read_decoded(mjpg, None, color=False)
+    assert np.abs(grey.astype(int) - np.stack([converted[k] for k in range(4)])).mean() < 2.0
+    # Not JPEG frames: an uncompressed AVI goes the decoding way.
+    raw = tmp_path / "raw.avi"
+    writer = cv2.VideoWriter(str(raw), 0, 30, (64, 48))
+    if not writer.isOpened():
+        pytest.skip("this OpenCV cannot write uncompressed AVI")
+    for f in frames:
+        writer.write(f)
+    writer.release()
+    assert _read_jpeg_luma(raw, None) == (None, None)
+    plain = video.read_video(raw)
+    decoded, _ = _read_decoded(raw, None, color=False)
+    np.testing.assert_array_equal(plain, np.stack([decoded[k] for k in range(4)]))
+    expected = np.stack([cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames])
+    assert np.abs(plain.astype(int) - expected).mean() < 4.0
