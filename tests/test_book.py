@@ -309,6 +309,23 @@ def test_each_data_source_is_what_its_rule_runs_and_keys_come_from_the_rules():
     assert rule_config_keys("no_such_rule") == ("?",)
 
 
+def test_the_pages_read_the_figure_sources_the_build_made(tmp_path, monkeypatch):
+    """Each page's kernel reads the figure sources from the file the build wrote (it need
+    not import every figure module): the same table as computed, every figure in it."""
+    import json
+
+    from lipphys.paper import book
+
+    computed = book.figure_sources()
+    assert set(computed) == set(FIGURES) | set(BEYOND_FIGURES) | set(SUBJECT_FIGURES)
+    made = tmp_path / "figure_sources.json"
+    made.write_text(json.dumps(computed))
+    monkeypatch.setenv(book.FIGURE_SOURCES_ENV, str(made))
+    assert book.figure_sources() == computed
+    made.write_text(json.dumps({"x.png": ["r", "m", "f", ["a.b"]]}))  # the file is what counts
+    assert book.figure_sources() == {"x.png": ("r", "m", "f", ("a.b",))}
+
+
 def test_a_page_cannot_read_a_file_without_a_source(tmp_path, monkeypatch):
     from lipphys.paper import book
 

@@ -4,6 +4,7 @@ Jupyter Book 1.x with warnings as errors, and place the HTML under ``results/boo
 from __future__ import annotations
 
 import functools
+import json
 import os
 import re
 import shutil
@@ -65,7 +66,10 @@ def build_book(book_dir, results_dir, out_dir, snakefile=None, config=None, log=
              "--directory", str(results_dir.parent), "--rulegraph", "--nolock", "--quiet"],
             capture_output=True, text=True, env=dict(os.environ, LIPPHYS_DAG_ONLY="1"))
         (src / "rulegraph.dot").write_text(graph.stdout if graph.returncode == 0 else "")
-    env = dict(os.environ, LIPPHYS_RESULTS=str(results_dir), PYDEVD_DISABLE_FILE_VALIDATION="1")
+    sources = out_dir / "figure_sources.json"
+    sources.write_text(json.dumps(figure_sources(), indent=1))
+    env = dict(os.environ, LIPPHYS_RESULTS=str(results_dir), PYDEVD_DISABLE_FILE_VALIDATION="1",
+               **{FIGURE_SOURCES_ENV: str(sources)})
     jb = Path(sys.executable).with_name("jupyter-book")
     res = subprocess.run([str(jb), "build", str(src), "--path-output", str(out_dir / "build"),
                           "-W", "-n", "--keep-going"], capture_output=True, text=True, env=env)
@@ -176,8 +180,17 @@ def rule_config_keys(rule):
     return tuple(keys)
 
 
+#: Set by ``build_book``: a JSON file holding ``figure_sources()``, made once per build, so
+#: that each page's kernel need not import every figure module (a second a page).
+FIGURE_SOURCES_ENV = "LIPPHYS_FIGURE_SOURCES"
+
+
 def figure_sources():
     """Every figure of the book: file name -> (rule, module, function name, config keys)."""
+    made = os.environ.get(FIGURE_SOURCES_ENV)
+    if made:
+        return {name: (rule, module, fn, tuple(keys))
+                for name, (rule, module, fn, keys) in json.loads(Path(made).read_text()).items()}
     from lipphys.paper.beyond_figures import BEYOND_FIGURES
     from lipphys.paper.figures import FIGURES
     from lipphys.paper.subject import SUBJECT_FIGURES
