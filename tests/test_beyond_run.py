@@ -67,16 +67,12 @@ def test_combined_prior_95_percent_coverage_between_90_and_98(beyond):
 
 @pytest.mark.xfail(strict=True, reason="section-6.1 target not met by the configured run: on "
                    "ordinary frames the combined prior is worse than the learned one in yz "
-                   "(ratio 1.16, the difference's interval above 0; beyond.json "
+                   "(the difference's interval above 0; beyond.json "
                    "ordinary.vs_learned). It has flipped with changes to the footage. Strict.")
 def test_combined_prior_no_worse_than_learned_on_ordinary_frames(beyond):
     assert all(beyond["targets"]["ordinary_no_worse_than_learned"].values()), \
         beyond["ordinary"]["vs_learned"]
 
 
-@pytest.mark.xfail(strict=True, reason="section-6.1 target not met by the configured run: "
-                   "incremental training ends more than 10 % above training from the start "
-                   "on one held-out class and case (see beyond.json targets.incremental; it "
-                   "has flipped with small changes to the footage). Strict.")
 def test_incremental_training_ends_within_10_percent_of_training_from_the_start(beyond):
     assert beyond["targets"]["incremental_within_10_percent"], beyond["targets"]["incremental"]

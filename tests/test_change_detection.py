@@ -88,3 +88,26 @@ def test_only_a_call_that_draws_the_dag_skips_the_stage_checks(tmp_path, monkeyp
     res = snakemake(tmp_path, "--rulegraph", "--config", bad, check=False)
     assert res.returncode == 0, res.stderr[-2000:]
     assert "rule all" in res.stdout or "label = \"all\"" in res.stdout
+
+
+def test_a_point_that_changes_only_the_speaker_shares_its_calibration(tmp_path):
+    """The calibration session depends on the rig, the render settings, the session and the
+    seed: a sweep point of the speaker alone triangulates with the configured run's cameras
+    (fitted once), a point with another seed calibrates its own."""
+    import re
+
+    shutil.copy(REPO / "config.yaml", tmp_path)
+    study = "study={seeds: [1, 2], sweep: {speaker.protrusion_mm: [4.5]}}"
+    out = snakemake(tmp_path, "-n", "--config", study).stdout
+    jobs = re.findall(r"^rule (\w+):\n(.*?)(?=^\S|\Z)", out, flags=re.M | re.S)
+
+    def runs(rule):
+        return sorted(re.search(r"wildcards: run=(\S+)", body).group(1)
+                      for name, body in jobs if name == rule)
+
+    assert runs("calibration_images") == runs("calibrate") == [
+        "results/", "results/study/seed-2/"]
+    assert len(runs("render")) == len(runs("track")) == 3  # every point films its speaker
+    sweep = "results/study/speaker.protrusion_mm=4.5/"
+    body = next(b for name, b in jobs if name == "triangulate" and f"run={sweep}" in b)
+    assert "results/observe/cameras.json" in body and f"{sweep}observe/cameras.json" not in body

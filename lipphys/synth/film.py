@@ -1,5 +1,6 @@
-"""The ``render`` rule's library call: check the rig, render the footage in worker processes,
-write the video, the contact sheet, the calibration images and the true scene."""
+"""The ``render`` and ``calibration_images`` rules' library calls: check the rig, render the
+footage in worker processes, write the video, the contact sheet and the true scene; render
+the calibration session."""
 
 from __future__ import annotations
 
@@ -100,9 +101,21 @@ def render_frames(truth, marker_nodes, rig_cfg, cfg, seed, workers=1):
         _frames = None
 
 
-def film(truth, marker_nodes, rig_cfg, cfg, calib_cfg, fps, seed, video, sheet,
-         calibration_dir, scene_json, workers=1):
-    """Check the rig, then render and write everything the ``render`` rule makes.
+def calibration_poses(camera, mirror, rig_cfg, calib_cfg, seed):
+    """The target's board-to-world poses for the calibration session, (P, 4, 4), and the
+    board (``checkerboard``): drawn from the seed's own stream, so the footage's scene and
+    the calibration images agree on them."""
+    board = checkerboard(calib_cfg["inner_corners"], calib_cfg["square_mm"])
+    poses = board_poses(camera, mirror, board[0], calib_cfg["n_poses"], calib_cfg["tilt_deg"],
+                        calib_cfg["shift_mm"], rig_cfg["look_at_mm"],
+                        stage_rng(seed, "calibration-poses"))
+    return poses, board
+
+
+def film(truth, marker_nodes, rig_cfg, cfg, calib_cfg, fps, seed, video, sheet, scene_json,
+         workers=1):
+    """Check the rig, then render and write what the ``render`` rule makes: the footage, its
+    contact sheet and the true scene (cameras, mirror and the calibration target's poses).
 
     Parameters
     ----------
@@ -113,17 +126,14 @@ def film(truth, marker_nodes, rig_cfg, cfg, calib_cfg, fps, seed, video, sheet,
         The ``rig``, ``render`` and ``calibration`` sections of the config.
     fps : float
     seed : int
-    video, sheet, calibration_dir, scene_json : str
+    video, sheet, scene_json : str
         Output paths.
     workers : int
         Processes rendering the footage (``render_frames``).
     """
     camera, mirror = build_rig(rig_cfg)
     check_footage(truth, camera, mirror, marker_nodes)
-    board = checkerboard(calib_cfg["inner_corners"], calib_cfg["square_mm"])
-    poses = board_poses(camera, mirror, board[0], calib_cfg["n_poses"], calib_cfg["tilt_deg"],
-                        calib_cfg["shift_mm"], rig_cfg["look_at_mm"],
-                        stage_rng(seed, "calibration-poses"))
+    poses, _ = calibration_poses(camera, mirror, rig_cfg, calib_cfg, seed)
     t0 = time.perf_counter()
     frames = render_frames(truth, marker_nodes, rig_cfg, cfg, seed, workers)
     n = len(frames)
@@ -132,13 +142,6 @@ def film(truth, marker_nodes, rig_cfg, cfg, calib_cfg, fps, seed, video, sheet,
     picks = np.linspace(0, n - 1, SHEET_FRAMES).round().astype(int)
     cv2.imwrite(str(sheet), cv2.cvtColor(contact_sheet([(i, frames[i]) for i in picks]),
                                          cv2.COLOR_RGB2BGR))
-    t1 = time.perf_counter()
-    out = Path(calibration_dir)
-    out.mkdir(parents=True, exist_ok=True)
-    images = render_calibration(camera, mirror, poses, board, cfg, seed)
-    for i, img in enumerate(images):
-        cv2.imwrite(str(out / f"target_{i:02d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
-    log.info("rendered %d calibration images in %.1f s", len(images), time.perf_counter() - t1)
     save_json(scene_json, {
         "camera": camera.to_dict(),
         "virtual_camera_flipped": flipped_virtual_camera(camera, mirror).to_dict(),
@@ -148,3 +151,24 @@ def film(truth, marker_nodes, rig_cfg, cfg, calib_cfg, fps, seed, video, sheet,
                   "square_mm": calib_cfg["square_mm"]},
         "frames": n, "fps": fps,
     })
+
+
+def film_calibration(rig_cfg, cfg, calib_cfg, seed, calibration_dir, threads=1):
+    """Render and write the calibration session the ``calibration_images`` rule makes: the
+    target at each pose (``calibration_poses``) through the same rig, ``target_NN.png``.
+
+    It depends on the rig, the render settings, the calibration session and the seed only,
+    not on the speaker: study points that differ in the speaker alone share it.
+    """
+    # Mesa's software rasterizer: as many threads as the job was given (set before the
+    # first GL context of this process).
+    os.environ["LP_NUM_THREADS"] = str(int(threads))
+    camera, mirror = build_rig(rig_cfg)
+    poses, board = calibration_poses(camera, mirror, rig_cfg, calib_cfg, seed)
+    t0 = time.perf_counter()
+    out = Path(calibration_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    images = render_calibration(camera, mirror, poses, board, cfg, seed)
+    for i, img in enumerate(images):
+        cv2.imwrite(str(out / f"target_{i:02d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    log.info("rendered %d calibration images in %.1f s", len(images), time.perf_counter() - t0)

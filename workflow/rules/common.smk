@@ -53,6 +53,35 @@ def P(name):
     return "{run}" + REL[name]
 
 
+#: What the calibration session (its images and the cameras fitted to them) depends on.
+CALIBRATION_KEYS = ("seed", "rig", "render", "calibration", "observe.calibrate",
+                    "observe.split_column")
+RUNS = [(MAIN, run_of(MAIN))] + [(p, STUDY_RUNS[p]) for p in POINTS]
+
+
+def _calibration_key(run_cfg):
+    def at(dotted):
+        node = run_cfg
+        for part in dotted.split("."):
+            node = node[part]
+        return node
+    return repr([at(k) for k in CALIBRATION_KEYS])
+
+
+def calibration_run(run):
+    """The run whose calibration a run uses: the first (the configured run first, then the
+    study's points in order) whose config agrees on ``CALIBRATION_KEYS``."""
+    key = _calibration_key(CONFIGS[point_of(run)])
+    return next(prefix for name, prefix in RUNS
+                if _calibration_key(CONFIGS[point_of(prefix)]) == key)
+
+
+def calibration_of(name):
+    """An input function: ``name`` (calibration images or cameras) of the job's run's
+    calibration run."""
+    return lambda wildcards: calibration_run(wildcards.run) + REL[name]
+
+
 def C(wildcards):
     """The config of the run a job belongs to."""
     return CONFIGS[point_of(wildcards.run)]

@@ -6,7 +6,7 @@
 rule calibrate:
     input:
         code=code("calibrate.py"),
-        images=P("calibration_images"),
+        images=calibration_of("calibration_images"),
     output:
         cameras=P("cameras"),
     log:
@@ -52,7 +52,7 @@ rule triangulate:
     input:
         code=code("triangulate.py"),
         tracks=P("tracks"),
-        cameras=P("cameras"),
+        cameras=calibration_of("cameras"),
     output:
         points=P("points"),
     log:
@@ -95,7 +95,7 @@ rule diagnostics:
         truth=P("truth"),
         scene=P("scene"),
         tracks=P("tracks"),
-        cameras=P("cameras"),
+        cameras=calibration_of("cameras"),
         points=P("points"),
         normalized=P("normalized"),
         mesh=P("mesh"),

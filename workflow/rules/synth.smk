@@ -28,7 +28,6 @@ rule render:
     output:
         video=P("video"),
         sheet=report(P("sheet"), caption="../report/contact_sheet.rst", category="Footage"),
-        calibration=directory(P("calibration_images")),
         scene=P("scene"),
     log:
         log_of("render"),
@@ -44,3 +43,26 @@ rule render:
         seed=cfg("seed"),
     script:
         "../scripts/render.py"
+
+
+# The calibration session depends on the rig, the render settings, the session and the seed
+# only: a study point that changes the speaker alone uses its calibration run's
+# (calibration_run in common.smk), which this rule makes once.
+rule calibration_images:
+    input:
+        code=code("calibration_images.py"),
+    output:
+        calibration=directory(P("calibration_images")),
+    log:
+        log_of("calibration_images"),
+    benchmark:
+        bench_of("calibration_images")
+    threads: threads_of("calibration_images")
+    resources: **res("calibration_images")
+    params:
+        rig=cfg("rig"),
+        render=cfg("render"),
+        calibration=cfg("calibration"),
+        seed=cfg("seed"),
+    script:
+        "../scripts/calibration_images.py"
