@@ -143,3 +143,20 @@ def test_a_mark_that_left_its_flow_and_its_lips_step_is_flagged(config):
     keep = [0, 1, 3, 4]
     np.testing.assert_array_equal(state.uv[1, keep], now[keep])
     assert not state.lost[keep].any()
+
+
+def test_view_images_are_the_split_views_made_when_asked(rng):
+    """The tracker's lazy views of a clip are exactly ``split_views`` of each frame as
+    float32, for either view, in any order of access."""
+    from lipphys.core.video import split_views
+    from lipphys.observe.track import ViewImages
+
+    frames = rng.integers(0, 255, (5, 6, 10), dtype=np.uint8)
+    for v in (0, 1):
+        imgs = ViewImages(frames, 4, v)
+        assert len(imgs) == 5
+        for t in (3, 3, 0, 4, 1):
+            want = split_views(frames[t].astype(np.float32), 4)[v]
+            got = imgs[t]
+            assert got.dtype == np.float32 and got.flags.c_contiguous
+            np.testing.assert_array_equal(got, want)

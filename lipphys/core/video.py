@@ -144,12 +144,13 @@ def split_views(frame, split, fill="mean"):
     direct, mirror_flipped : (H, W) ndarray
         Same dtype as ``frame``; the direct view in frame pixels.
     """
-    direct = frame.copy()
-    mirror = frame.copy()
-    if isinstance(fill, str) and fill == "mean":
-        direct[:, :split] = frame[:, split:].mean()
-        mirror[:, split:] = frame[:, :split].mean()
-    else:
-        direct[:, :split] = fill
-        mirror[:, split:] = fill
-    return direct, np.ascontiguousarray(mirror[:, ::-1])
+    return split_view(frame, split, 0, fill), split_view(frame, split, 1, fill)
+
+
+def split_view(frame, split, view, fill="mean"):
+    """One view of ``split_views``: 0 the direct view, 1 the flipped mirror view."""
+    out = frame.copy()
+    own, other = (np.s_[:, split:], np.s_[:, :split]) if view == 0 else \
+        (np.s_[:, :split], np.s_[:, split:])
+    out[other] = frame[own].mean() if isinstance(fill, str) and fill == "mean" else fill
+    return out if view == 0 else np.ascontiguousarray(out[:, ::-1])

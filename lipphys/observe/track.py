@@ -24,7 +24,7 @@ import cv2
 import numpy as np
 
 from lipphys.core.marks import N_POINTS, VIEWS
-from lipphys.core.video import split_views
+from lipphys.core.video import split_view
 from lipphys.observe.corrections import apply_corrections
 from lipphys.observe.dots import (
     CENTRE_RADIUS_PER_DIAMETER,
@@ -574,6 +574,35 @@ def track_view(images, start, cfg, progress=None, dot_size_px=FIRST_TOPHAT_PX, n
     return uv, state.score, status
 
 
+class ViewImages:
+    """One view of every frame of a clip, as float32 images made when asked for (the last
+    one kept): a tracker reads the frames in order, and holding both views of all 150
+    frames as float32 took 1.1 GB (and a second and a half of first touches of memory).
+
+    Parameters
+    ----------
+    frames : (T, H, W) ndarray
+        Grey two-view frames.
+    split : int
+    view : int
+        0 direct, 1 flipped mirror (``lipphys.core.video.split_view``).
+    """
+
+    def __init__(self, frames, split, view):
+        self.frames, self.split, self.view = frames, split, view
+        self._last = (None, None)
+
+    def __len__(self):
+        return len(self.frames)
+
+    def __getitem__(self, t):
+        t = int(t)
+        if self._last[0] != t:
+            self._last = (t, split_view(self.frames[t].astype(np.float32), self.split,
+                                        self.view))
+        return self._last[1]
+
+
 def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None):
     """Track all 17 marks in both views of a clip.
 
@@ -597,12 +626,11 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
         ``uv (T, 17, 2, 2)``, ``score (T, 17, 2)``, ``status (T, 17, 2)``.
     """
     T = len(frames)
-    views = [split_views(f.astype(np.float32), split) for f in frames]
     uv = np.full((T, N_POINTS, 2, 2), np.nan)
     score = np.full((T, N_POINTS, 2), np.nan)
     status = np.zeros((T, N_POINTS, 2), dtype=np.int8)
     for v in range(2):
-        imgs = [pair[v] for pair in views]
+        imgs = ViewImages(frames, split, v)
         edge = split if v == 0 else frames.shape[2] - 1 - split
         try:
             start, diameter = label_first_frame(imgs[0], model_marks, cfg["dot_contrast"],
