@@ -6,9 +6,10 @@ renders the clip with the repo's config on all cores (``lipphys.synth.film.rende
 three times, and reports each run's wall time, their median, and the window the footage is
 rendered in (whole images, or the
 boxes around the face's projection, ``lipphys.synth.render.footage_boxes``); then the
-calibration images once (``render_calibration``) and the whole ``film`` of the configured
-world. Writes ``results/bench/render.json``. Target (issue 12): 150 frames in at most 10 s on
-the 2-core project machine.
+calibration images once (``render_calibration``), the whole ``film`` of the configured
+world (footage, video, sheet, scene) and its ``film_calibration`` (the
+``calibration_images`` rule). Writes ``results/bench/render.json``. Target (issue 12): 150
+frames in at most 10 s on the 2-core project machine.
 
     python benchmarks/bench_render.py
 """
@@ -27,7 +28,7 @@ import yaml
 
 from lipphys.core.rng import stage_rng
 from lipphys.model import mesh
-from lipphys.synth.film import film, render_frames
+from lipphys.synth.film import film, film_calibration, render_frames
 from lipphys.synth.occlusion import filmed_performance
 from lipphys.synth.render import SpeakerScene, footage_boxes, render_calibration
 from lipphys.synth.scene import board_poses, build_rig
@@ -84,9 +85,11 @@ def main(out="results/bench/render.json"):
         t0 = time.perf_counter()
         film(truth, m.markers, base["rig"], base["render"], cal, base["speaker"]["fps"],
              base["seed"], video=tmp / "footage.avi", sheet=tmp / "sheet.png",
-             calibration_dir=tmp / "calibration", scene_json=tmp / "scene.json",
-             workers=workers)
+             scene_json=tmp / "scene.json", workers=workers)
         result["film_configured_s"] = round(time.perf_counter() - t0, 2)
+        t0 = time.perf_counter()
+        film_calibration(base["rig"], base["render"], cal, base["seed"], tmp / "calibration")
+        result["film_calibration_s"] = round(time.perf_counter() - t0, 2)
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     Path(out).write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))
