@@ -34,3 +34,23 @@ def test_a_notebook_counts_its_import_lines(tmp_path):
     page.write_text("# Title\n```{code-cell} ipython3\nfrom lipphys.paper.book import load\n"
                     "x = 1\n```\nText that says from lipphys import nothing.\n")
     assert "paper/book.py" in rel(code_files([page], LIB))
+
+
+def test_a_module_edited_in_the_same_process_is_read_again(tmp_path):
+    """Each module file is parsed once per version (its mtime and size), shared by every
+    rule's closure; an edit is seen."""
+    import os
+
+    lib = tmp_path / "lipphys"
+    lib.mkdir()
+    (lib / "__init__.py").write_text("")
+    for name in ("a", "b", "c"):
+        (lib / f"{name}.py").write_text("")
+    (lib / "a.py").write_text("from lipphys import b\n")
+    script = tmp_path / "script.py"
+    script.write_text("import lipphys.a\n")
+    assert rel(code_files([script], lib)) == {"__init__.py", "a.py", "b.py"}
+    (lib / "a.py").write_text("from lipphys import b, c\n")
+    os.utime(lib / "a.py", ns=(1, 2_000_000_000_000_000_000))
+    script.write_text("import lipphys.a  # the same closure asked again\n\n")
+    assert rel(code_files([script], lib)) == {"__init__.py", "a.py", "b.py", "c.py"}

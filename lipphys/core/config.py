@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import copy
+import functools
+import os
 from pathlib import Path
 
 import jsonschema
@@ -30,6 +33,14 @@ Validator = jsonschema.validators.extend(
 
 
 def load_schema(path=SCHEMA):
+    """The config schema (a fresh copy: callers may change it), parsed once per version of
+    the file (a Snakemake start asks for it four times, 0.1 s each)."""
+    st = os.stat(path)
+    return copy.deepcopy(_parsed_schema(str(path), (st.st_mtime_ns, st.st_size)))
+
+
+@functools.cache
+def _parsed_schema(path, stamp):
     with open(path) as fh:
         return yaml.safe_load(fh)
 

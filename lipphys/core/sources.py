@@ -60,6 +60,13 @@ def imported_modules(source, root):
 
 
 @cache
+def _file_imports(path, stamp, root):
+    """``imported_modules`` of one module file, parsed once per version of the file
+    (``stamp``: its mtime and size): every rule's closure shares the package's modules, and
+    parsing them again for each of the 21 rules took a second of every Snakemake start."""
+    return frozenset(imported_modules(Path(path).read_text(), Path(root)))
+
+
 def _closure(root, names):
     root = Path(root)
     seen, todo = set(), list(names)
@@ -72,7 +79,9 @@ def _closure(root, names):
         todo += [".".join(parts[:k]) for k in range(1, len(parts))]  # parent packages
         path = _module_file(root, name)
         if path is not None:
-            todo += sorted(imported_modules(path.read_text(), root) - seen)
+            st = path.stat()
+            todo += sorted(_file_imports(str(path), (st.st_mtime_ns, st.st_size), str(root))
+                           - seen)
     return frozenset(seen)
 
 
