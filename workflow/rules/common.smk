@@ -54,26 +54,26 @@ def P(name):
 
 
 #: What the calibration session (its images and the cameras fitted to them) depends on.
-CALIBRATION_KEYS = ("seed", "rig", "render", "calibration", "observe.calibrate",
-                    "observe.split_column")
-RUNS = [(MAIN, run_of(MAIN))] + [(p, STUDY_RUNS[p]) for p in POINTS]
+CALIBRATION_KEYS = (("seed",), ("rig",), ("render",), ("calibration",),
+                    ("observe", "calibrate"), ("observe", "split_column"))
 
 
-def _calibration_key(run_cfg):
-    def at(dotted):
-        node = run_cfg
-        for part in dotted.split("."):
-            node = node[part]
-        return node
-    return repr([at(k) for k in CALIBRATION_KEYS])
+def value_at(node, keys):
+    """The value at ``keys`` in a nested config."""
+    for key in keys:
+        node = node[key]
+    return node
 
 
 def calibration_run(run):
     """The run whose calibration a run uses: the first (the configured run first, then the
     study's points in order) whose config agrees on ``CALIBRATION_KEYS``."""
-    key = _calibration_key(CONFIGS[point_of(run)])
-    return next(prefix for name, prefix in RUNS
-                if _calibration_key(CONFIGS[point_of(prefix)]) == key)
+    def key(prefix):
+        return [value_at(CONFIGS[point_of(prefix)], k) for k in CALIBRATION_KEYS]
+
+    mine = key(run)
+    return next(prefix for prefix in [run_of(MAIN), *STUDY_RUNS.values()]
+                if key(prefix) == mine)
 
 
 def calibration_of(name):
@@ -89,12 +89,7 @@ def C(wildcards):
 
 def cfg(*keys):
     """A param function: the value at ``keys`` in the job's run's config."""
-    def get(wildcards):
-        node = C(wildcards)
-        for key in keys:
-            node = node[key]
-        return node
-    return get
+    return lambda wildcards: value_at(C(wildcards), keys)
 
 
 def log_of(rule_name):
