@@ -103,6 +103,7 @@ observe:
     dot_contrast: 25         # grey levels an ink dot is darker than its surroundings
     max_line_ratio: 0.5      # a peak on a dark line at least this dark (relative) is no dot
     first_line_ratio: 0.7    # the same test for the first frame's candidates (labelling)
+    relabel_radius_px: 30    # px; farthest a first-frame label moves to make the two views agree
   triangulate:
     min_angle_deg: 2.0       # rays closer to parallel than this are flagged
     max_gap_mm: 0.5          # rays passing farther apart = the views disagree: dropped

@@ -1,8 +1,10 @@
-"""Helpers shared by the tests: small synthetic images, the DAG's plan."""
+"""Helpers shared by the tests: small synthetic images, a two-camera rig, the DAG's plan."""
 
 from pathlib import Path
 
 import numpy as np
+
+from lipphys.core.geometry import Camera, look_at
 
 REPO = Path(__file__).resolve().parent.parent
 
@@ -15,6 +17,20 @@ def dot_image(centre, size=(120, 160), radius=4.0):
         for dx in np.linspace(-0.375, 0.375, 4):
             img += np.hypot(xx + dx - centre[0], yy + dy - centre[1]) < radius
     return (200.0 - 170.0 * img / 16).astype(np.float32)
+
+
+def two_cameras():
+    """Two cameras looking at the origin from 450 mm and 380 mm, 270 mm apart sideways (a
+    rig's horizontal baseline: epipolar lines run nearly along the rows)."""
+    K = np.array([[1500.0, 0, 640], [0, 1500.0, 360], [0, 0, 1]])
+    R1, t1 = look_at([60, 0, 450], [0, 0, 0])
+    R2, t2 = look_at([-200, 20, 380], [0, 0, 0])
+    return (Camera(K, R1, t1, (1280, 720)), Camera(K, R2, t2, (1280, 720)))
+
+
+def cam_dict(c):
+    """A camera as ``cameras.json`` holds it."""
+    return {"K": c.K, "dist": np.zeros(5), "R": c.R, "t": c.t}
 
 
 def snakemake(workdir, *args, snakefile=None, check=True):

@@ -1,19 +1,8 @@
 import cv2
 import numpy as np
+from helpers import cam_dict, two_cameras
 
-from lipphys.core.geometry import Camera, look_at
 from lipphys.observe import triangulate
-
-
-def two_cameras():
-    K = np.array([[1500.0, 0, 640], [0, 1500.0, 360], [0, 0, 1]])
-    R1, t1 = look_at([60, 0, 450], [0, 0, 0])
-    R2, t2 = look_at([-200, 20, 380], [0, 0, 0])
-    return (Camera(K, R1, t1, (1280, 720)), Camera(K, R2, t2, (1280, 720)))
-
-
-def cam_dict(c):
-    return {"K": c.K, "dist": np.zeros(5), "R": c.R, "t": c.t}
 
 
 def test_rays_that_meet_give_the_point_with_zero_gap(rng):

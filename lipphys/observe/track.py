@@ -25,6 +25,7 @@ import numpy as np
 
 from lipphys.core.marks import N_POINTS, VIEWS
 from lipphys.core.video import split_view
+from lipphys.observe.agree import agree_labels
 from lipphys.observe.corrections import apply_corrections
 from lipphys.observe.dots import (
     CENTRE_RADIUS_PER_DIAMETER,
@@ -623,7 +624,69 @@ class ViewImages:
         return self._last[1]
 
 
-def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None):
+def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=np.inf):
+    """The 17 marks in the first frame of both views, and each view's dot size.
+
+    Each view is labelled from the model's marker layout (``label_first_frame``) and centred
+    on its dots (``refine_centres``). With the rig's cameras, marks whose two views disagree
+    are relabelled from the first frame's dots (``agree_labels``: the rays through a mark's
+    two dots must meet within ``max_gap_mm``, as the triangulation requires).
+
+    Parameters
+    ----------
+    views : sequence of two (H, W) float32 ndarrays
+        The first frame's direct and (flipped) mirror view, the other half filled in.
+    split : int
+        First column of the direct view.
+    cfg : dict
+        The ``track`` section of the config.
+    model_marks : (16, 3) ndarray
+    cameras : dict, optional
+        ``cameras.json``; None labels each view alone.
+    max_gap_mm : float
+
+    Returns
+    -------
+    start : (2, 17, 2) ndarray
+    size : (2,) int ndarray
+        Each view's top-hat disc (px) for its dots.
+    """
+    start, sizes, diameters = np.zeros((2, N_POINTS, 2)), np.zeros(2, int), np.zeros(2)
+    inks, radii, dots = [], [], []
+    W = views[0].shape[1]
+    for v, img in enumerate(views):
+        edge = split if v == 0 else W - 1 - split
+        try:
+            labels, diameter = label_first_frame(img, model_marks, cfg["dot_contrast"], edge,
+                                                 cfg["first_line_ratio"])
+        except ValueError as err:
+            raise ValueError(f"first frame, {VIEWS[v]} view: {err}; the marks must all be "
+                             f"visible in frame 0") from err
+        log.info("%s view: ink dots about %.1f px across", VIEWS[v], diameter)
+        diameters[v] = diameter
+        sizes[v] = int(round(TOPHAT_PER_DIAMETER * diameter)) | 1
+        inks.append(ink_map(img, int(sizes[v])))
+        radii.append(CENTRE_RADIUS_PER_DIAMETER * diameter)
+        start[v] = refine_centres(inks[v], labels, radii[v])
+        dots.append(refine_centres(inks[v], frame_dots(img, start[v], int(sizes[v]),
+                                                       cfg["dot_contrast"],
+                                                       cfg["first_line_ratio"])[0], radii[v]))
+    if cameras is None:
+        return start, sizes
+    agreed, moved, disagree = agree_labels(start, dots, cameras, max_gap_mm, diameters.mean(),
+                                           cfg["relabel_radius_px"], cfg["min_separation_px"])
+    start = agreed
+    if moved.any():
+        log.info("first frame: marks %s relabelled where the two views disagreed",
+                 np.flatnonzero(moved).tolist())
+    if disagree.any():
+        log.warning("first frame: the two views still disagree on marks %s",
+                    np.flatnonzero(disagree).tolist())
+    return start, sizes
+
+
+def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None,
+                  cameras=None, max_gap_mm=np.inf):
     """Track all 17 marks in both views of a clip.
 
     Parameters
@@ -639,6 +702,11 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
     corrections : list
         From ``read_corrections``.
     progress : callable, optional
+    cameras : dict, optional
+        The rig (``cameras.json``): the first frame's labels of the two views must agree
+        (``first_frame_marks``).
+    max_gap_mm : float
+        How far apart the rays through a mark's two dots may pass.
 
     Returns
     -------
@@ -649,20 +717,11 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
     uv = np.full((T, N_POINTS, 2, 2), np.nan)
     score = np.full((T, N_POINTS, 2), np.nan)
     status = np.zeros((T, N_POINTS, 2), dtype=np.int8)
+    imgs = [ViewImages(frames, split, v) for v in range(2)]
+    start, sizes = first_frame_marks([im[0] for im in imgs], split, cfg, model_marks, cameras,
+                                     max_gap_mm)
     for v in range(2):
-        imgs = ViewImages(frames, split, v)
-        edge = split if v == 0 else frames.shape[2] - 1 - split
-        try:
-            start, diameter = label_first_frame(imgs[0], model_marks, cfg["dot_contrast"],
-                                                edge, cfg["first_line_ratio"])
-        except ValueError as err:
-            raise ValueError(f"first frame, {VIEWS[v]} view: {err}; the marks must all be "
-                             f"visible in frame 0") from err
-        size = int(round(TOPHAT_PER_DIAMETER * diameter)) | 1
-        start = refine_centres(ink_map(imgs[0], size), start,
-                               CENTRE_RADIUS_PER_DIAMETER * diameter)
-        log.info("%s view: ink dots about %.1f px across", VIEWS[v], diameter)
-        u, s, st = track_view(imgs, start, cfg, dot_size_px=size,
+        u, s, st = track_view(imgs[v], start[v], cfg, dot_size_px=int(sizes[v]),
                               neighbours=motion_neighbours(model_marks),
                               checked=np.arange(N_POINTS) < len(model_marks),
                               progress=(lambda t, v=v: progress(v, t)) if progress else None)

@@ -31,6 +31,7 @@ rule track:
         code=code("track.py"),
         video=P("video"),
         mesh=P("mesh"),
+        cameras=calibration_of("cameras"),
         corrections=corrections,
     output:
         tracks=P("tracks"),
@@ -44,6 +45,7 @@ rule track:
         track=cfg("observe", "track"),
         split=cfg("observe", "split_column"),
         n_frames=cfg("speaker", "n_frames"),
+        max_gap_mm=cfg("observe", "triangulate", "max_gap_mm"),
     script:
         "../scripts/track.py"
 

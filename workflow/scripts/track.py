@@ -1,6 +1,6 @@
 """Rule track: normalized-correlation tracking of the 17 marks in both views."""
 
-from lipphys.core.io import save_npz, setup_log
+from lipphys.core.io import load_json, save_npz, setup_log
 from lipphys.core.marks import VIEWS
 from lipphys.core.video import read_video
 from lipphys.model.model_file import load_model
@@ -23,7 +23,9 @@ def progress(view, t):
 
 
 tracks = track_footage(frames, smk.params.split, smk.params.track,
-                       model["nodes"][model["markers"]], corrections, progress)
+                       model["nodes"][model["markers"]], corrections, progress,
+                       cameras=load_json(smk.input.cameras),
+                       max_gap_mm=smk.params.max_gap_mm)
 save_npz(smk.output.tracks, **tracks)
 for code, name in STATUS_NAMES.items():
     log.info("%-18s %d point-frames", name, int((tracks["status"] == code).sum()))

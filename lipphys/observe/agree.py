@@ -1,0 +1,151 @@
+"""The two views must agree on which dot is which mark: a mark's dots in the direct and the
+mirror view lie on each other's epipolar lines, so the rays through them meet (paper
+section 3: the two views of one frame are of one calibrated rig).
+
+Each view's first frame is labelled alone, from the model's marker layout
+(``lipphys.observe.layout``). Where a subject's marks lie off the layout, a view can give a
+mark the dot beside it; the other view, labelled independently, rarely makes the same
+mistake. The rig's epipolar lines run nearly along the image rows, so a dot taken from the
+lip border below or above is caught; one taken along the border is not.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from lipphys.observe.triangulate import closest_point, pixel_rays
+
+#: Ways to mend one mark that are weighed (the cheapest): the marks that disagree are few,
+#: and every combination of their ways is searched.
+MAX_WAYS = 8
+
+
+def ray_gaps(cameras, uv_direct, uv_mirror):
+    """How far apart the rays through a direct-view and a mirror-view pixel pass.
+
+    Parameters
+    ----------
+    cameras : dict
+        ``direct`` and ``mirror_flipped`` cameras (``cameras.json``).
+    uv_direct : (N, 2) ndarray
+        Frame pixels.
+    uv_mirror : (N, 2) ndarray
+        Flipped mirror pixels.
+
+    Returns
+    -------
+    gap_mm : (N,) ndarray
+        NaN where a pixel is NaN.
+    gap_px : (N,) ndarray
+        The same in direct-view pixels at the rays' meeting point (focal length / depth).
+    """
+    c1, d1 = pixel_rays(cameras["direct"], uv_direct)
+    c2, d2 = pixel_rays(cameras["mirror_flipped"], uv_mirror)
+    xyz, gap, _ = closest_point(c1, d1, c2, d2, min_angle_deg=0.0)
+    direct = cameras["direct"]
+    depth = xyz @ np.asarray(direct["R"], float)[2] + np.asarray(direct["t"], float)[2]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return gap, gap * np.asarray(direct["K"], float)[0, 0] / depth
+
+
+def agree_labels(start, candidates, cameras, max_gap_mm, diameter_px, radius_px, taken_px):
+    """Relabel the marks whose two views disagree, from each view's candidate dots.
+
+    A mark disagrees when the rays through its two labels pass farther apart than a dot's
+    radius (in the direct view's pixels): one of its labels is not on its dot. (A label a
+    pixel off its dot's centre may miss the triangulation's ``max_gap_mm``; moved, it would
+    take whatever dot the other view's epipolar line happens to cross.)
+
+    A way to mend it keeps one of its labels and moves the other to a dot within
+    ``radius_px`` whose ray meets the kept label's within ``max_gap_mm`` (the other view,
+    labelled alone, rarely makes the same mistake; two dots both moved agree by chance as
+    often as not). The dots are the candidates and the labels of the marks that disagree (a
+    mark may sit on another's dot); an agreeing mark's dot is its own. The ways taken mend
+    as many marks as can be, each dot for one mark, at the least total move
+    (``_mend_most``): a mark's cheap way may take the dot that another mark's only way needs.
+    A mark that no way mends keeps its labels (the triangulation then flags it).
+
+    Parameters
+    ----------
+    start : (2, P, 2) ndarray
+        Labels of the direct (frame pixels) and the mirror view (flipped pixels).
+    candidates : sequence of two (K_v, 2) ndarrays
+        Each view's candidate dots.
+    cameras : dict
+    max_gap_mm : float
+        How far apart the rays through a mended mark's two dots may pass.
+    diameter_px : float
+        The dots' diameter.
+    radius_px : float
+        Farthest a mark's dot may lie from its layout label.
+    taken_px : float
+        A candidate this near a mark's label is the dot of that label.
+
+    Returns
+    -------
+    labels : (2, P, 2) ndarray
+    moved : (P,) bool ndarray
+        Marks relabelled in at least one view.
+    disagree : (P,) bool ndarray
+        Marks whose views still disagree (by more than a dot's radius).
+    """
+    labels = np.array(start, dtype=float)
+    bad = ~(ray_gaps(cameras, labels[0], labels[1])[1] <= diameter_px / 2)
+    pools = []
+    for v in range(2):
+        cand = np.asarray(candidates[v], float).reshape(-1, 2)
+        # A candidate at a mark's label is that label (in the pool already) or, for a mark
+        # that agrees, its dot.
+        at_label = np.linalg.norm(cand[:, None] - labels[v][None], axis=2) < taken_px
+        pools.append(np.concatenate([labels[v][bad], cand[~at_label.any(axis=1)]]))
+    ways = {}  # per mark: (cost, direct dot, mirror dot), the cheapest first
+    for p in np.flatnonzero(bad):
+        move = [np.linalg.norm(pools[v] - labels[v, p], axis=1) for v in range(2)]
+        a, b = (np.flatnonzero(m <= radius_px) for m in move)
+        # One label stays: the direct one moves (to a) or the mirror one (to b).
+        ka, kb = (int(np.flatnonzero(move[v] == 0)[0]) for v in range(2))
+        ia = np.concatenate([a, np.full(len(b), ka)])
+        ib = np.concatenate([np.full(len(a), kb), b])
+        meet = ray_gaps(cameras, pools[0][ia], pools[1][ib])[0] <= max_gap_mm
+        cost = move[0][ia] + move[1][ib]
+        order = np.argsort(cost[meet], kind="stable")[:MAX_WAYS]
+        ways[int(p)] = list(zip(cost[meet][order], ia[meet][order], ib[meet][order],
+                                strict=True))
+    for p, (i, j) in _mend_most(ways).items():
+        labels[0, p], labels[1, p] = pools[0][i], pools[1][j]
+        bad[p] = False
+    moved = (labels != np.asarray(start, float)).any(axis=(0, 2))
+    return labels, moved, bad
+
+
+def _mend_most(ways):
+    """The ways that mend the most marks, each dot used once, at the least total cost.
+
+    Parameters
+    ----------
+    ways : dict
+        Mark -> list of (cost, direct dot, mirror dot).
+
+    Returns
+    -------
+    dict
+        Mark -> (direct dot, mirror dot).
+    """
+    marks = sorted(ways)
+    best = [(0, 0.0), {}]
+
+    def search(k, used, n, cost, chosen):
+        if (n, -cost) > (best[0][0], -best[0][1]):
+            best[:] = [(n, cost), dict(chosen)]
+        if k == len(marks) or n + len(marks) - k < best[0][0]:
+            return
+        p = marks[k]
+        for c, i, j in ways[p]:
+            if (0, i) not in used and (1, j) not in used:
+                chosen[p] = (i, j)
+                search(k + 1, used | {(0, i), (1, j)}, n + 1, cost + c, chosen)
+                del chosen[p]
+        search(k + 1, used, n, cost, chosen)
+
+    search(0, frozenset(), 0, 0.0, {})
+    return best[1]

@@ -1,0 +1,122 @@
+import numpy as np
+import pytest
+from helpers import cam_dict, two_cameras
+
+from lipphys.observe.agree import agree_labels, ray_gaps
+
+RADIUS_PX, TAKEN_PX, MAX_GAP_MM, DIAMETER_PX = 30.0, 5.0, 0.5, 7.0
+
+
+def rig():
+    c1, c2 = two_cameras()
+    return c1, c2, {"direct": cam_dict(c1), "mirror_flipped": cam_dict(c2)}
+
+
+def lip_marks():
+    """17 points on two lips' outlines and a nose, mm (the cameras look at the origin)."""
+    theta = np.linspace(0, 2 * np.pi, 16, endpoint=False)
+    lips = np.column_stack([25 * np.cos(theta), 9 * np.sin(theta), 4 * np.cos(theta) ** 2])
+    return np.vstack([lips, [0.0, 30.0, 15.0]])
+
+
+def labelled(X=None):
+    c1, c2, cams = rig()
+    X = lip_marks() if X is None else X
+    return cams, np.stack([c1.project(X)[0], c2.project(X)[0]])  # (2, 17, 2)
+
+
+def test_rays_through_one_points_views_meet_and_a_pixel_off_the_epipolar_line_misses_by_it():
+    c1, c2, cams = rig()
+    X = lip_marks()
+    d, m = c1.project(X)[0], c2.project(X)[0]
+    gap_mm, gap_px = ray_gaps(cams, d, m)
+    assert np.nanmax(gap_mm) < 1e-6
+    # Another point on each mirror ray projects onto the direct view's epipolar line.
+    along = c1.project(c2.centre + 1.2 * (X - c2.centre))[0]
+    assert np.nanmax(ray_gaps(cams, along, m)[0]) < 1e-6
+    # Off the epipolar line by 3 px: the rays miss by 3 px at the point's depth.
+    line = (along - d) / np.linalg.norm(along - d, axis=1, keepdims=True)
+    off = d + 3.0 * line[:, ::-1] * [1, -1]
+    np.testing.assert_allclose(ray_gaps(cams, off, m)[1], 3.0, rtol=0.03)
+    assert np.isnan(ray_gaps(cams, np.full((1, 2), np.nan), m[:1])[0]).all()
+
+
+def test_labels_that_agree_are_left_alone(rng):
+    cams, true = labelled()
+    start = true + rng.normal(scale=0.5, size=true.shape)
+    spurious = [true[v] + rng.uniform(-15, 15, size=true[v].shape) for v in range(2)]
+    out, moved, disagree = agree_labels(start, [np.vstack([true[v], spurious[v]])
+                                                for v in range(2)],
+                                        cams, MAX_GAP_MM, DIAMETER_PX, RADIUS_PX, TAKEN_PX)
+    np.testing.assert_array_equal(out, start)
+    assert not moved.any() and not disagree.any()
+
+
+def test_a_label_on_the_dark_spot_below_its_dot_is_moved_to_its_dot():
+    cams, true = labelled()
+    start = true.copy()
+    start[0, 3] += [1.0, 10.0]  # the direct view took a knot on the mouth line below mark 3
+    cand = [np.vstack([true[0], start[0, 3]]), true[1]]
+    out, moved, disagree = agree_labels(start, cand, cams, MAX_GAP_MM, DIAMETER_PX,
+                                        RADIUS_PX, TAKEN_PX)
+    np.testing.assert_allclose(out, true)
+    assert np.flatnonzero(moved).tolist() == [3] and not disagree.any()
+
+
+@pytest.mark.parametrize("view", [0, 1])
+def test_a_label_no_dot_mends_is_kept_and_named(view):
+    cams, true = labelled()
+    start = true.copy()
+    start[view, 5, 1] += 12.0
+    cand = [true[0][np.arange(17) != 5] if view == 0 else true[0],
+            true[1][np.arange(17) != 5] if view == 1 else true[1]]
+    out, moved, disagree = agree_labels(start, cand, cams, MAX_GAP_MM, DIAMETER_PX,
+                                        RADIUS_PX, TAKEN_PX)
+    np.testing.assert_array_equal(out, start)
+    assert not moved.any() and np.flatnonzero(disagree).tolist() == [5]
+
+
+def test_two_marks_are_mended_where_the_cheaper_way_of_one_would_block_the_other():
+    """Mark a's direct label sits on a knot below its dot, mark b's on a's dot; b lies
+    behind a as the mirror sees it (its mirror dot just above a's). The cheapest way to make
+    b agree moves its mirror label onto a's mirror dot; taken first, it would leave a no way.
+    Both are mended: a takes its dot from b, b finds its own."""
+    c1, c2, _ = rig()
+    X = lip_marks()
+    a, b = 1, 2
+    X[b] = c2.centre + 1.03 * (X[a] - c2.centre) + [0.0, 1.5, 0.0]
+    cams, true = labelled(X)
+    mirror_apart = np.linalg.norm(true[1, a] - true[1, b])
+    direct_apart = np.linalg.norm(true[0, a] - true[0, b])
+    knot = mirror_apart + 4.0
+    # The trap: b's wrong way (its mirror label to a's) is cheaper than its right one and
+    # than a's only way, and every way lies within the radius.
+    assert mirror_apart < knot < direct_apart < RADIUS_PX
+    start = true.copy()
+    start[0, a] = true[0, a] + [0.0, knot]
+    start[0, b] = true[0, a]
+    cand = [np.vstack([true[0], start[0, a]]), true[1]]
+    out, moved, disagree = agree_labels(start, cand, cams, MAX_GAP_MM, DIAMETER_PX,
+                                        RADIUS_PX, TAKEN_PX)
+    np.testing.assert_allclose(out, true)
+    assert np.flatnonzero(moved).tolist() == [a, b] and not disagree.any()
+
+
+def test_a_mark_is_not_mended_by_moving_both_its_labels():
+    """Two spurious dots, one in each view, whose rays meet (a point 4 mm below mark 5)
+    would mend a mark whose labels are both wrong: they agree by chance as often as not, so
+    one of the two labels must stay."""
+    c1, c2, cams = rig()
+    X = lip_marks()
+    cams, true = labelled(X)
+    below = X[5] - [0.0, 4.0, 0.0]
+    pair = [c1.project(below[None])[0][0], c2.project(below[None])[0][0]]
+    assert ray_gaps(cams, pair[0][None], pair[1][None])[0][0] < 1e-6
+    start = true.copy()
+    start[0, 5] += [-6.0, 9.0]
+    start[1, 5] += [6.0, -9.0]
+    cand = [np.vstack([np.delete(true[v], 5, axis=0), start[v, 5], pair[v]]) for v in range(2)]
+    out, moved, disagree = agree_labels(start, cand, cams, MAX_GAP_MM, DIAMETER_PX,
+                                        RADIUS_PX, TAKEN_PX)
+    np.testing.assert_array_equal(out, start)
+    assert not moved.any() and np.flatnonzero(disagree).tolist() == [5]
