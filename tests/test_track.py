@@ -185,3 +185,38 @@ def test_view_images_are_the_split_views_made_when_asked(rng):
             got = imgs[t]
             assert got.dtype == np.float32 and got.flags.c_contiguous
             np.testing.assert_array_equal(got, want)
+
+
+def _two_view_clip(marks, n_frames=8, split=640, size=(720, 1280)):
+    """Both views of a clip of the 17 marks drifting across a plain face: the layout of
+    ``marks`` (the nose above), in the direct view and, flipped, in the mirror view; the
+    marks' positions in each view's coordinates (mirror: flipped pixels)."""
+    import cv2
+
+    H, W = size
+    layout = np.concatenate([marks[:, :2] * [110, -110], [[0.0, -150.0]]])
+    frames = np.full((n_frames, H, W), 200, np.uint8)
+    true = np.zeros((n_frames, len(layout), 2, 2))
+    for t in range(n_frames):
+        for v, (centre, scale) in enumerate((([960.0, 400.0], 1.0), ([980.0, 390.0], 0.9))):
+            true[t, :, v] = layout * scale + centre + [0.9 * t, 0.5 * t * (1 - 2 * v)]
+            for u, y in true[t, :, v]:
+                u = u if v == 0 else W - 1 - u  # the mirror view is stored flipped
+                cv2.circle(frames[t], (int(round(u * 16)), int(round(y * 16))), 3 * 16 + 8,
+                           40, -1, cv2.LINE_AA, shift=4)
+    assert (true[..., 0, 0] > split).all() and (W - 1 - true[..., 1, 0] < split).all()
+    return frames, true
+
+
+def test_the_views_tracked_in_two_workers_are_those_tracked_in_one(config, lip):
+    """Once the first frame is labelled the two views are independent: tracked side by side
+    in two worker processes, they are the same arrays, and on the marks."""
+    marks = lip.nodes[lip.markers]
+    frames, true = _two_view_clip(marks)
+    cfg = config["observe"]["track"]
+    one = track.track_footage(frames, 640, cfg, marks, workers=1)
+    two = track.track_footage(frames, 640, cfg, marks, workers=2)
+    for key in ("uv", "score", "status"):
+        np.testing.assert_array_equal(one[key], two[key])
+    err = np.linalg.norm(one["uv"] - true, axis=-1)
+    assert np.isfinite(err).all() and err.max() < 0.5, np.round(err.max(axis=(0, 1)), 2)

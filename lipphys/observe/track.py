@@ -24,6 +24,7 @@ import cv2
 import numpy as np
 
 from lipphys.core.marks import N_POINTS, VIEWS
+from lipphys.core.procs import worker_pool
 from lipphys.core.video import split_view
 from lipphys.observe.agree import agree_labels
 from lipphys.observe.corrections import apply_corrections
@@ -685,8 +686,13 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
     return start, sizes
 
 
+#: What the worker processes of ``track_footage`` track, set before they fork (the frames
+#: are inherited, not pickled).
+_job = None
+
+
 def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None,
-                  cameras=None, max_gap_mm=np.inf):
+                  cameras=None, max_gap_mm=np.inf, workers=1):
     """Track all 17 marks in both views of a clip.
 
     Parameters
@@ -702,30 +708,43 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
     corrections : list
         From ``read_corrections``.
     progress : callable, optional
+        Called with the view and the frame index.
     cameras : dict, optional
         The rig (``cameras.json``): the first frame's labels of the two views must agree
         (``first_frame_marks``).
     max_gap_mm : float
         How far apart the rays through a mark's two dots may pass.
+    workers : int
+        2 tracks the two views (independent once the first frame is labelled) in two worker
+        processes; the same tracks as 1.
 
     Returns
     -------
     dict
         ``uv (T, 17, 2, 2)``, ``score (T, 17, 2)``, ``status (T, 17, 2)``.
     """
-    T = len(frames)
-    uv = np.full((T, N_POINTS, 2, 2), np.nan)
-    score = np.full((T, N_POINTS, 2), np.nan)
-    status = np.zeros((T, N_POINTS, 2), dtype=np.int8)
-    imgs = [ViewImages(frames, split, v) for v in range(2)]
-    start, sizes = first_frame_marks([im[0] for im in imgs], split, cfg, model_marks, cameras,
-                                     max_gap_mm)
-    for v in range(2):
-        u, s, st = track_view(imgs[v], start[v], cfg, dot_size_px=int(sizes[v]),
-                              neighbours=motion_neighbours(model_marks),
-                              checked=np.arange(N_POINTS) < len(model_marks),
-                              progress=(lambda t, v=v: progress(v, t)) if progress else None)
-        uv[:, :, v], score[:, :, v], status[:, :, v] = u, s, st
+    global _job
+    start, sizes = first_frame_marks([ViewImages(frames, split, v)[0] for v in range(2)],
+                                     split, cfg, model_marks, cameras, max_gap_mm)
+    _job = (frames, split, cfg, model_marks, start, sizes, progress)
+    try:
+        if workers > 1:
+            with worker_pool(2) as pool:
+                views = pool.map(_track_one_view, range(2))
+        else:
+            views = [_track_one_view(v) for v in range(2)]
+    finally:
+        _job = None
+    uv, score, status = (np.stack(a, axis=2) for a in zip(*views, strict=True))
     apply_corrections(uv, status, corrections)
     return {"uv": uv, "score": score, "status": status,
             "views": np.array(VIEWS), "split": np.int64(split)}
+
+
+def _track_one_view(v):
+    """``track_view`` of view ``v`` of the clip in ``_job``."""
+    frames, split, cfg, model_marks, start, sizes, progress = _job
+    return track_view(ViewImages(frames, split, v), start[v], cfg, dot_size_px=int(sizes[v]),
+                      neighbours=motion_neighbours(model_marks),
+                      checked=np.arange(N_POINTS) < len(model_marks),
+                      progress=(lambda t: progress(v, t)) if progress else None)

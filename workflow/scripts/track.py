@@ -25,7 +25,7 @@ def progress(view, t):
 tracks = track_footage(frames, smk.params.split, smk.params.track,
                        model["nodes"][model["markers"]], corrections, progress,
                        cameras=load_json(smk.input.cameras),
-                       max_gap_mm=smk.params.max_gap_mm)
+                       max_gap_mm=smk.params.max_gap_mm, workers=smk.threads)
 save_npz(smk.output.tracks, **tracks)
 for code, name in STATUS_NAMES.items():
     log.info("%-18s %d point-frames", name, int((tracks["status"] == code).sum()))
