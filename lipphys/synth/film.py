@@ -158,17 +158,34 @@ def film_calibration(rig_cfg, cfg, calib_cfg, seed, calibration_dir, threads=1):
     target at each pose (``calibration_poses``) through the same rig, ``target_NN.png``.
 
     It depends on the rig, the render settings, the calibration session and the seed only,
-    not on the speaker: study points that differ in the speaker alone share it.
+    not on the speaker: study points that differ in the speaker alone share it. With
+    ``threads`` > 1 the poses are shared out among as many forked workers, each writing its
+    own images (the same bytes as one process).
     """
-    # Mesa's software rasterizer: as many threads as the job was given (set before the
-    # first GL context of this process).
-    os.environ["LP_NUM_THREADS"] = str(int(threads))
-    camera, mirror = build_rig(rig_cfg)
-    poses, board = calibration_poses(camera, mirror, rig_cfg, calib_cfg, seed)
     t0 = time.perf_counter()
     out = Path(calibration_dir)
     out.mkdir(parents=True, exist_ok=True)
-    images = render_calibration(camera, mirror, poses, board, cfg, seed)
-    for i, img in enumerate(images):
-        cv2.imwrite(str(out / f"target_{i:02d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))
+    n_poses = calib_cfg["n_poses"]
+    jobs = [(rig_cfg, cfg, calib_cfg, seed, str(out), chunk.tolist())
+            for chunk in np.array_split(np.arange(n_poses), max(1, min(int(threads), n_poses)))]
+    if len(jobs) > 1:
+        # fork: the parent holds no GL context (each worker makes its own).
+        with worker_pool(len(jobs)) as pool:
+            pool.map(_film_calibration_chunk, jobs)
+    else:
+        _film_calibration_chunk(jobs[0])
+    images = sorted(out.glob("target_*.png"))
     log.info("rendered %d calibration images in %.1f s", len(images), time.perf_counter() - t0)
+
+
+def _film_calibration_chunk(args):
+    """Render and write the calibration images of some of the poses."""
+    rig_cfg, cfg, calib_cfg, seed, out, which = args
+    # Mesa's software rasterizer: one thread per process (set before this process's first GL
+    # context).
+    os.environ["LP_NUM_THREADS"] = "1"
+    camera, mirror = build_rig(rig_cfg)
+    poses, board = calibration_poses(camera, mirror, rig_cfg, calib_cfg, seed)
+    images = render_calibration(camera, mirror, poses, board, cfg, seed, which)
+    for p, img in zip(which, images, strict=True):
+        cv2.imwrite(str(Path(out) / f"target_{p:02d}.png"), cv2.cvtColor(img, cv2.COLOR_RGB2BGR))

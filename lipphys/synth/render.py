@@ -469,7 +469,7 @@ def board_boxes(camera, mirror, world_points, pad_px=4):
     return tuple((int(w), int(h)) for w, h in size), boxes
 
 
-def render_calibration(camera, mirror, poses, board, cfg, seed):
+def render_calibration(camera, mirror, poses, board, cfg, seed, which=None):
     """Render the calibration target at each pose, through the same camera and mirror.
 
     Only boxes around the target are rendered (the rest of the frame is the bare wall), at
@@ -487,12 +487,17 @@ def render_calibration(camera, mirror, poses, board, cfg, seed):
     cfg : dict
         The ``render`` section of the config.
     seed : int
+    which : sequence of int, optional
+        The poses to render (default all): each image is the same whichever others are
+        rendered with it (the windows' size and the noise do not depend on them).
 
     Returns
     -------
     list of (H, W, 3) uint8 ndarray
+        One per pose rendered.
     """
     pts, faces, colours, _ = board
+    which = range(len(poses)) if which is None else [int(p) for p in which]
     world = np.einsum("pij,mj->pmi", poses[:, :3, :3], pts) + poses[:, None, :3, 3]
     sizes, boxes = board_boxes(camera, mirror, world)
     poly = mesh.to_polydata(pts, faces)
@@ -503,10 +508,10 @@ def render_calibration(camera, mirror, poses, board, cfg, seed):
                                supersample=cfg["calibration_supersample"], box_sizes=sizes)
     out = []
     try:
-        for p, (points, box) in enumerate(zip(world, boxes, strict=True)):
-            poly.points = points
-            out.append(degrade(renderer.render(box), cfg["blur_sigma_px"], cfg["noise_sigma"],
-                               stage_rng(seed, f"render-calibration-{p}")))
+        for p in which:
+            poly.points = world[p]
+            out.append(degrade(renderer.render(boxes[p]), cfg["blur_sigma_px"],
+                               cfg["noise_sigma"], stage_rng(seed, f"render-calibration-{p}")))
     finally:
         renderer.close()
     return out
