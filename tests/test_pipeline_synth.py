@@ -112,9 +112,6 @@ def test_stereo_command_on_split_rig_images(pipeline, tmp_path, capsys):
 
 def test_calibration_stops_below_min_images_naming_what_it_rejected(pipeline, tmp_path):
     # Before: 5 of 20 images calibrated with an INFO line and a 9x worse triangulation.
-    import json as js
-
-    from lipphys.core.io import to_builtin
     from lipphys.observe.calib import calibrate_images
 
     paths = sorted(str(p) for p in (pipeline / "results/synth/calibration").glob("*.png"))
@@ -125,15 +122,6 @@ def test_calibration_stops_below_min_images_naming_what_it_rejected(pipeline, tm
         calibrate_images([*paths[:5], str(blank)], (9, 6), 6.0, 640, min_images=15)
     out = calibrate_images([*paths[:15], str(blank)], (9, 6), 6.0, 640, min_images=15)
     assert out["n_images"] == 15 and out["rejected"][0]["image"] == str(blank)
-    # The corners found by two worker processes are those found by one.
-    two = calibrate_images([*paths[:15], str(blank)], (9, 6), 6.0, 640, min_images=15,
-                           workers=2)
-    assert js.dumps(to_builtin(two), sort_keys=True) == js.dumps(to_builtin(out), sort_keys=True)
-    small = tmp_path / "small.png"
-    cv2.imwrite(str(small), cv2.imread(paths[0])[:-2])
-    with pytest.raises(ValueError, match=r"small.png: image size 1280x718 differs from the "
-                       r"others' 1280x720"):
-        calibrate_images([*paths[:3], str(small)], (9, 6), 6.0, 640, workers=2)
     with pytest.raises(ValueError, match="exceeds observe.calibrate.max_rms_px"):
         calibrate_images(paths, (9, 6), 6.0, 640, min_images=15, max_rms_px=0.01)
 

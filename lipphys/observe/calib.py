@@ -32,15 +32,8 @@ from scipy.optimize import least_squares
 
 from lipphys.core.geometry import Camera, Mirror, flip_u, flipped_virtual_camera
 from lipphys.core.io import to_builtin
-from lipphys.core.procs import worker_pool
 from lipphys.core.video import split_views
-from lipphys.observe.corners import (
-    board_points,
-    check_size,
-    find_corners,
-    physical_order,
-    read_gray,
-)
+from lipphys.observe.corners import board_points, find_corners, physical_order, read_gray
 
 log = logging.getLogger("lipphys")
 MIRROR_X = np.diag([-1.0, 1.0, 1.0])
@@ -264,9 +257,8 @@ def calibrate_rig(direct_pts, mirror_pts, obj, image_size, refine=True,
     }
 
 
-def detect_rig_corners(paths, pattern, split, window_px=5, workers=1):
-    """Corners in both views of mirror-rig frames (``window_px``: see ``find_corners``),
-    the images shared out among ``workers`` processes (the same corners as one).
+def detect_rig_corners(paths, pattern, split, window_px=5):
+    """Corners in both views of mirror-rig frames (``window_px``: see ``find_corners``).
 
     Returns
     -------
@@ -278,44 +270,28 @@ def detect_rig_corners(paths, pattern, split, window_px=5, workers=1):
     rejected : list of (str, str)
         The other images, each with the reason.
     """
-    jobs = [(str(path), tuple(pattern), split, window_px) for path in paths]
-    if workers > 1 and len(jobs) > 1:
-        with worker_pool(min(int(workers), len(jobs))) as pool:
-            found = pool.map(_rig_corners, jobs)
-    else:
-        found = [_rig_corners(job) for job in jobs]
-    direct, mirror, used, rejected = [], [], [], []
-    size = found[0][0] if found else None
-    for (path, *_), (got, pd, pm, why) in zip(jobs, found, strict=True):
-        check_size(path, got, size)
-        if why:
-            rejected.append((path, why))
+    direct, mirror, used, rejected, size = [], [], [], [], None
+    for path in paths:
+        gray = read_gray(path, size)
+        size = (gray.shape[1], gray.shape[0])
+        d_img, m_img = split_views(gray, split, fill=128)
+        pd, pm = find_corners(d_img, pattern, window_px), find_corners(m_img, pattern, window_px)
+        if pd is None or pm is None:
+            views = [v for v, p in (("direct", pd), ("mirror", pm)) if p is None]
+            rejected.append((str(path), f"target not found in the {' and '.join(views)} view"))
             log.info("%s: %s", *rejected[-1])
             continue
+        pd = physical_order(pd, d_img, pattern)
+        pm_raw = physical_order(pm, m_img, pattern)
+        pm_raw = flip_u(pm_raw, gray.shape[1])  # back to raw frame pixels
         direct.append(pd)
-        mirror.append(pm)
-        used.append(path)
+        mirror.append(pm_raw)
+        used.append(str(path))
     return direct, mirror, size, used, rejected
 
 
-def _rig_corners(job):
-    """One image's size (width, height), its direct and mirror corners (raw frame pixels),
-    or why it is not used."""
-    path, pattern, split, window_px = job
-    gray = read_gray(path)
-    size = (gray.shape[1], gray.shape[0])
-    d_img, m_img = split_views(gray, split, fill=128)
-    pd, pm = find_corners(d_img, pattern, window_px), find_corners(m_img, pattern, window_px)
-    if pd is None or pm is None:
-        views = [v for v, p in (("direct", pd), ("mirror", pm)) if p is None]
-        return size, None, None, f"target not found in the {' and '.join(views)} view"
-    pd = physical_order(pd, d_img, pattern)
-    pm_raw = flip_u(physical_order(pm, m_img, pattern), gray.shape[1])  # raw frame pixels
-    return size, pd, pm_raw, None
-
-
 def calibrate_images(paths, pattern, square, split, window_px=5, min_images=3,
-                     max_rms_px=None, workers=1):
+                     max_rms_px=None):
     """Detect and calibrate from mirror-rig images (the ``calibrate`` rule's library call).
 
     Parameters
@@ -331,8 +307,6 @@ def calibrate_images(paths, pattern, square, split, window_px=5, min_images=3,
         Fewest images in which the target must be found in both views.
     max_rms_px : float, optional
         Largest acceptable reprojection RMS in either view.
-    workers : int
-        Processes that detect the corners (``detect_rig_corners``).
 
     Raises
     ------
@@ -343,8 +317,7 @@ def calibrate_images(paths, pattern, square, split, window_px=5, min_images=3,
     paths = [str(p) for p in paths]
     if not paths:
         raise ValueError("no calibration images given")
-    direct, mirror, size, used, rejected = detect_rig_corners(paths, pattern, split, window_px,
-                                                              workers)
+    direct, mirror, size, used, rejected = detect_rig_corners(paths, pattern, split, window_px)
     if len(used) < max(3, min_images):
         why = "; ".join(f"{Path(p).name}: {r}" for p, r in rejected)
         raise ValueError(f"calibration target {tuple(pattern)} found in both views in only "

@@ -104,16 +104,10 @@ def read_gray(path, size=None):
     gray = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
     if gray is None:
         raise ValueError(f"{path}: cannot read this image")
-    check_size(path, (gray.shape[1], gray.shape[0]), size)
+    if size is not None and (gray.shape[1], gray.shape[0]) != tuple(size):
+        raise ValueError(f"{path}: image size {gray.shape[1]}x{gray.shape[0]} differs from "
+                         f"the others' {size[0]}x{size[1]}")
     return gray
-
-
-def check_size(path, got, size):
-    """A clear error where image ``path``, of (width, height) ``got``, is not of ``size``, the
-    others' (None: no check)."""
-    if size is not None and tuple(got) != tuple(size):
-        raise ValueError(f"{path}: image size {got[0]}x{got[1]} differs from the others' "
-                         f"{size[0]}x{size[1]}")
 
 
 def physical_order(pts, gray, pattern):
