@@ -88,7 +88,8 @@ def main(out="results/bench/render.json"):
              scene_json=tmp / "scene.json", workers=workers)
         result["film_configured_s"] = round(time.perf_counter() - t0, 2)
         t0 = time.perf_counter()
-        film_calibration(base["rig"], base["render"], cal, base["seed"], tmp / "calibration")
+        film_calibration(base["rig"], base["render"], cal, base["seed"], tmp / "calibration",
+                         threads=workers)
         result["film_calibration_s"] = round(time.perf_counter() - t0, 2)
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     Path(out).write_text(json.dumps(result, indent=2) + "\n")
