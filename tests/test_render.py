@@ -114,6 +114,22 @@ def _board_scene(config, setup, n_poses, seed=0):
     return cam, mirror, board, poses
 
 
+def test_a_calibration_image_does_not_depend_on_the_poses_rendered_with_it(config, setup):
+    """The calibration images are shared out among workers: a pose rendered alone is the same
+    image, noise and all, as that pose rendered among the others (the windows keep the size
+    all the poses need; each pose's noise has its own stream)."""
+    cam, mirror, board, poses = _board_scene(config, setup, 4, seed=5)
+    cfg = dict(config["render"], calibration_supersample=1)
+    every = render.render_calibration(cam, mirror, poses, board, cfg, 7)
+    alone = render.render_calibration(cam, mirror, poses, board, cfg, 7, which=[2])
+    pair = render.render_calibration(cam, mirror, poses, board, cfg, 7, which=[3, 1])
+    assert len(alone) == 1 and len(pair) == 2
+    np.testing.assert_array_equal(alone[0], every[2])
+    np.testing.assert_array_equal(pair[0], every[3])
+    np.testing.assert_array_equal(pair[1], every[1])
+    assert not np.array_equal(every[1], every[3])
+
+
 def test_boxed_render_matches_the_whole_frame_render(config, setup):
     """Rendering only boxes of the two views (one sample per pixel) gives the same pixels as
     rendering the whole direct image and the mirror's columns: the box's camera is exact."""

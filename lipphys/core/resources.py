@@ -15,8 +15,8 @@ import math
 #: Measured on the configured run (150 frames, 1280 x 720): (wall s, peak RSS MB, threads).
 MEASURED = {
     "mesh": (0.65, 111, 1), "speaker": (0.63, 58, 1), "render": (31.9, 1162, 2),
-    "calibration_images": (5.0, 485, 2),
-    "calibrate": (6.3, 159, 1), "track": (5.2, 350, 2), "triangulate": (0.23, 80, 1),
+    "calibration_images": (5.0, 485, 1),
+    "calibrate": (6.3, 159, 1), "track": (5.2, 350, 1), "triangulate": (0.23, 80, 1),
     "normalize": (0.57, 83, 1), "diagnostics": (0.63, 82, 1), "rest_state": (0.38, 80, 1),
     "deform": (0.40, 80, 1), "learn": (0.16, 80, 1), "evaluate": (0.57, 88, 1),
     "beyond_split": (2.5, 200, 1), "beyond": (6.0, 250, 1), "beyond_figures": (3.0, 250, 1),
