@@ -120,3 +120,28 @@ def test_a_mark_is_not_mended_by_moving_both_its_labels():
                                         RADIUS_PX, TAKEN_PX)
     np.testing.assert_array_equal(out, start)
     assert not moved.any() and np.flatnonzero(disagree).tolist() == [5]
+
+
+def test_views_that_disagree_wholesale_are_refused_naming_the_likely_causes():
+    cams, true = labelled()
+    start = true.copy()
+    start[1, :, 1] += 12.0  # every mirror label a row of dots too low: not this rig's rays
+    with pytest.raises(ValueError, match=r"disagree on 17 of 17 marks.*calibration of this "
+                                         r"footage's rig.*observe.split_column"):
+        agree_labels(start, [true[0], true[1]], cams, MAX_GAP_MM, DIAMETER_PX, RADIUS_PX,
+                     TAKEN_PX)
+
+
+def test_eight_marks_that_disagree_among_many_candidates_are_all_mended(rng):
+    """Eight marks disagree (the most accepted), among four spurious dots per mark in each
+    view: every one is mended, and only those are moved."""
+    cams, true = labelled()
+    start = true.copy()
+    marks = np.arange(0, 16, 2)
+    start[0, marks, 1] += 9.0
+    cand = [np.vstack([true[v], (true[v][None] + rng.uniform(-20, 20, size=(4, 17, 2)))
+                       .reshape(-1, 2)]) for v in range(2)]
+    out, moved, disagree = agree_labels(start, cand, cams, MAX_GAP_MM, DIAMETER_PX, RADIUS_PX,
+                                        TAKEN_PX)
+    assert not disagree.any() and set(np.flatnonzero(moved)) <= set(marks)
+    assert (ray_gaps(cams, out[0], out[1])[0] <= MAX_GAP_MM).all()

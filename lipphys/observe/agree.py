@@ -16,8 +16,11 @@ import numpy as np
 from lipphys.observe.triangulate import closest_point, pixel_rays
 
 #: Ways to mend one mark that are weighed (the cheapest): the marks that disagree are few,
-#: and every combination of their ways is searched.
+#: and the combinations of their ways are searched.
 MAX_WAYS = 8
+#: More marks than this disagreeing is no labelling slip: the views disagree wholesale (a
+#: calibration of another rig, a wrong split column).
+MAX_DISAGREE = 8
 
 
 def ray_gaps(cameras, uv_direct, uv_mirror):
@@ -88,9 +91,20 @@ def agree_labels(start, candidates, cameras, max_gap_mm, diameter_px, radius_px,
         Marks relabelled in at least one view.
     disagree : (P,) bool ndarray
         Marks whose views still disagree (by more than a dot's radius).
+
+    Raises
+    ------
+    ValueError
+        Where more than ``MAX_DISAGREE`` marks disagree.
     """
     labels = np.array(start, dtype=float)
     bad = ~(ray_gaps(cameras, labels[0], labels[1])[1] <= diameter_px / 2)
+    if bad.sum() > MAX_DISAGREE:
+        raise ValueError(f"the two views' first-frame labels disagree on {int(bad.sum())} of "
+                         f"{len(bad)} marks (marks {np.flatnonzero(bad).tolist()}: the rays "
+                         f"through their dots pass more than a dot's radius apart): are the "
+                         f"cameras the calibration of this footage's rig, and "
+                         f"observe.split_column its split?")
     pools = []
     for v in range(2):
         cand = np.asarray(candidates[v], float).reshape(-1, 2)
@@ -137,7 +151,10 @@ def _mend_most(ways):
     def search(k, used, n, cost, chosen):
         if (n, -cost) > (best[0][0], -best[0][1]):
             best[:] = [(n, cost), dict(chosen)]
-        if k == len(marks) or n + len(marks) - k < best[0][0]:
+        # Costs are never negative: a branch that can mend no more marks than the best, at
+        # no less cost, is done.
+        most = n + len(marks) - k
+        if k == len(marks) or most < best[0][0] or (most == best[0][0] and cost >= best[0][1]):
             return
         p = marks[k]
         for c, i, j in ways[p]:

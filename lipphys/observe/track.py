@@ -645,6 +645,7 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
     cameras : dict, optional
         ``cameras.json``; None labels each view alone.
     max_gap_mm : float
+        How far apart the rays through a relabelled mark's two dots may pass.
 
     Returns
     -------
@@ -669,9 +670,10 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
         inks.append(ink_map(img, int(sizes[v])))
         radii.append(CENTRE_RADIUS_PER_DIAMETER * diameter)
         start[v] = refine_centres(inks[v], labels, radii[v])
-        dots.append(refine_centres(inks[v], frame_dots(img, start[v], int(sizes[v]),
-                                                       cfg["dot_contrast"],
-                                                       cfg["first_line_ratio"])[0], radii[v]))
+        if cameras is not None:  # the candidates to relabel from, centred as the labels are
+            found = frame_dots(img, start[v], int(sizes[v]), cfg["dot_contrast"],
+                               cfg["first_line_ratio"])[0]
+            dots.append(refine_centres(inks[v], found, radii[v]))
     if cameras is None:
         return start, sizes
     agreed, moved, disagree = agree_labels(start, dots, cameras, max_gap_mm, diameters.mean(),
