@@ -113,11 +113,10 @@ def test_the_workers_rules_take_two_threads_only_for_a_run_alone():
     from lipphys.core.resources import ALONE_THREADS
 
     cfg = short_config()
-    alone = dict(cfg, study={"seeds": [], "sweep": {"speaker.protrusion_mm": []}})
     for rule in ALONE_THREADS:
         assert rule_resources(rule, cfg)["threads"] == MEASURED[rule][2] == 1
-        assert rule_resources(rule, alone)["threads"] == 2
-    assert rule_resources("render", alone) == rule_resources("render", cfg)
+        assert rule_resources(rule, cfg, alone=True)["threads"] == 2
+    assert rule_resources("render", cfg, alone=True) == rule_resources("render", cfg)
 
 
 def test_the_slurm_profile_plans_the_whole_dag_with_every_rules_resources(tmp_path):

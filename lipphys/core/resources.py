@@ -24,9 +24,9 @@ MEASURED = {
     "figures": (5.1, 443, 1), "book": (11.1, 252, 1), "study": (1.0, 150, 1),
 }
 #: Rules that share their work out among worker processes, and how many they use when the
-#: run is the only one (no study): then the render holds both cores and these jobs are the
-#: chain's critical path. Beside a study's other points a one-thread job packs better (its
-#: serial part would hold the second core idle).
+#: configured run is the only run (no study points): then the render holds both cores and
+#: these jobs are the chain's critical path. Beside a study's other points a one-thread job
+#: packs better (its serial part would hold the second core idle).
 ALONE_THREADS = {"track": 2, "calibration_images": 2}
 #: The footage the measurements were made on: frames x pixels.
 MEASURED_FOOTAGE = 150 * 1280 * 720
@@ -42,7 +42,7 @@ def footage_scale(cfg):
     return cfg["speaker"]["n_frames"] * width * height / MEASURED_FOOTAGE
 
 
-def rule_resources(rule, cfg):
+def rule_resources(rule, cfg, alone=False):
     """Threads and the resources of one rule for a config.
 
     Parameters
@@ -50,7 +50,9 @@ def rule_resources(rule, cfg):
     rule : str
         A rule of the DAG (``MEASURED``).
     cfg : dict
-        The run's config (its ``study`` decides ``ALONE_THREADS``).
+        The run's config.
+    alone : bool
+        The configured run is the only run (the study has no points): ``ALONE_THREADS``.
 
     Returns
     -------
@@ -60,8 +62,7 @@ def rule_resources(rule, cfg):
     if rule not in MEASURED:
         raise ValueError(f"no resources for rule {rule!r}: add its measurement to MEASURED")
     seconds, mem_mb, threads = MEASURED[rule]
-    study = cfg.get("study") or {}
-    if not study.get("seeds") and not any((study.get("sweep") or {}).values()):
+    if alone:
         threads = ALONE_THREADS.get(rule, threads)
     scale = footage_scale(cfg) if rule in FOOTAGE_RULES else 1.0
     return {

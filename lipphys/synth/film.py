@@ -174,8 +174,7 @@ def film_calibration(rig_cfg, cfg, calib_cfg, seed, calibration_dir, threads=1):
             pool.map(_film_calibration_chunk, jobs)
     else:
         _film_calibration_chunk(jobs[0])
-    images = sorted(out.glob("target_*.png"))
-    log.info("rendered %d calibration images in %.1f s", len(images), time.perf_counter() - t0)
+    log.info("rendered %d calibration images in %.1f s", n_poses, time.perf_counter() - t0)
 
 
 def _film_calibration_chunk(args):

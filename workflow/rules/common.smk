@@ -114,7 +114,7 @@ def main_res(rule_name):
 
 
 def threads_of(rule_name):
-    return rule_resources(rule_name, config)["threads"]
+    return rule_resources(rule_name, config, alone=not POINTS)["threads"]
 
 
 def corrections(wildcards):
