@@ -96,14 +96,14 @@ observe:
     recent_min_score: 0.7    # the mark's latest look may stand in for frame 0's, above this
     max_jump_px: 6           # px; a continuing mark takes a dot no farther than this from a guess
     max_layout_px: 20        # px; a lip mark farther than this from where its lip's affine
-                             # motion since frame 0 puts it is on another mark's dot
+                             # motion since frame 0 puts it is on another mark's dot (and
+                             # the farthest a frame-0 label moves for the views to agree)
     min_separation_px: 5     # two tracks closer than this are one mark: the weaker yields
     max_dot_offset: 1.5      # px; a match farther than this from any detected ink dot is lost
     max_flow_px: 25          # px/frame; optical flow beyond this is a jump, not lip motion
     dot_contrast: 25         # grey levels an ink dot is darker than its surroundings
     max_line_ratio: 0.5      # a peak on a dark line at least this dark (relative) is no dot
     first_line_ratio: 0.7    # the same test for the first frame's candidates (labelling)
-    relabel_radius_px: 30    # px; farthest a first-frame label moves to make the two views agree
   triangulate:
     min_angle_deg: 2.0       # rays closer to parallel than this are flagged
     max_gap_mm: 0.5          # rays passing farther apart = the views disagree: dropped

@@ -201,7 +201,7 @@ properties:
       track:
         type: object
         additionalProperties: false
-        required: [template_radius, reacquire_radius, flow_window, min_score, recent_min_score, max_jump_px, max_layout_px, min_separation_px, max_dot_offset, max_flow_px, dot_contrast, max_line_ratio, first_line_ratio, relabel_radius_px]
+        required: [template_radius, reacquire_radius, flow_window, min_score, recent_min_score, max_jump_px, max_layout_px, min_separation_px, max_dot_offset, max_flow_px, dot_contrast, max_line_ratio, first_line_ratio]
         properties:
           template_radius: {description: "template half-size [px]", type: integer, minimum: 2, maximum: 50}
           reacquire_radius: {description: "search half-size for a lost mark [px]", type: number, minimum: 1, maximum: 300}
@@ -209,13 +209,12 @@ properties:
           min_score: {description: "normalized-correlation acceptance [-1..1]", type: number, minimum: -1, maximum: 1}
           recent_min_score: {description: "acceptance of the latest-appearance template [-1..1]", type: number, minimum: -1, maximum: 1}
           max_jump_px: {description: "largest plausible distance of a continuing mark's dot from its prediction [px]", type: number, exclusiveMinimum: 0}
-          max_layout_px: {description: "largest distance of a lip mark from where its lip's affine motion since the first frame puts it [px]", type: number, exclusiveMinimum: 0}
+          max_layout_px: {description: "largest distance of a lip mark from where its lip's affine motion since the first frame puts it; in the first frame, the farthest a label moves to make the two views agree [px]", type: number, exclusiveMinimum: 0}
           min_separation_px: {description: "tracks closer than this are one mark [px]", type: number, minimum: 0}
           max_dot_offset: {description: "largest distance of a match from a detected ink dot [px]", type: number, exclusiveMinimum: 0}
           max_flow_px: {description: "largest plausible optical-flow step of a mark [px per frame]", type: number, exclusiveMinimum: 0}
           dot_contrast: {description: "ink darker than surroundings by [grey levels]", type: number, exclusiveMinimum: 0, maximum: 255}
           first_line_ratio: {description: "the first frame's candidate dots (labelled by the marker layout) through which a dark line runs at least this dark, relative to the peak, are left out (knots of shading on the closed mouth's line) [fraction; 1 = off]", type: number, exclusiveMinimum: 0, maximum: 1}
-          relabel_radius_px: {description: "where the rays through a mark's two first-frame labels miss each other by more than a dot's radius (one label is on another dot), the farthest either label may move to a dot whose ray meets the other's [px]", type: number, exclusiveMinimum: 0, maximum: 200}
           max_line_ratio: {description: "a top-hat peak through which a dark line runs at least this dark, relative to the peak, is no ink dot (a lip's dark rim seen edge-on) [fraction; 1 = off]", type: number, exclusiveMinimum: 0, maximum: 1}
       triangulate:
         type: object

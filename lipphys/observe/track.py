@@ -677,7 +677,7 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
     if cameras is None:
         return start, sizes
     agreed, moved, disagree = agree_labels(start, dots, cameras, max_gap_mm, diameters.mean(),
-                                           cfg["relabel_radius_px"], cfg["min_separation_px"])
+                                           cfg["max_layout_px"], cfg["min_separation_px"])
     start = agreed
     if moved.any():
         log.info("first frame: marks %s relabelled where the two views disagreed",
