@@ -2,7 +2,7 @@ import numpy as np
 import pytest
 from helpers import cam_dict, two_cameras
 
-from lipphys.observe.agree import agree_labels, ray_gaps
+from lipphys.observe.agree import agree_labels, layout_residual_mm, most_agreeing, ray_gaps
 
 RADIUS_PX, TAKEN_PX, MAX_GAP_MM, DIAMETER_PX = 30.0, 5.0, 0.5, 7.0
 
@@ -145,3 +145,79 @@ def test_eight_marks_that_disagree_among_many_candidates_are_all_mended(rng):
                                         TAKEN_PX)
     assert not disagree.any() and set(np.flatnonzero(moved)) <= set(marks)
     assert (ray_gaps(cams, out[0], out[1])[0] <= MAX_GAP_MM).all()
+
+
+def along_epipolar(c1, c2, X, p, px):
+    """Direct-view pixel ``px`` pixels from mark ``p``'s along its epipolar line (the mirror
+    ray's image): a slip the rays' gap cannot see."""
+    d = c1.project(X[p][None])[0][0]
+    far = c1.project((c2.centre + 1.2 * (X[p] - c2.centre))[None])[0][0]
+    return d + px * (far - d) / np.linalg.norm(far - d)
+
+
+def affine_layout():
+    """Model marker layout (model units) and the subject's marks, an affine image of it (mm)."""
+    model = lip_marks()[:16] / 25.0
+    A = np.array([[24.0, 2.0, 1.0], [-1.0, 9.0, 0.5], [3.0, 1.0, 6.0]])
+    return model, np.vstack([model @ A.T + [1.0, -2.0, 3.0], lip_marks()[16]])
+
+
+def test_marks_on_an_affine_image_of_the_layout_fit_it_and_a_slip_along_the_lip_does_not():
+    c1, c2, _ = rig()
+    model, X = affine_layout()
+    cams, true = labelled(X)
+    assert layout_residual_mm(cams, true, model) < 1e-6
+    slipped = true.copy()
+    slipped[0, 3] = along_epipolar(c1, c2, X, 3, 12.0)
+    assert ray_gaps(cams, slipped[0, 3:4], slipped[1, 3:4])[0][0] < 1e-6
+    assert layout_residual_mm(cams, slipped, model) > 0.5  # mm: the mark moved in depth
+    lost = true.copy()
+    lost[1, 7] = np.nan
+    assert layout_residual_mm(cams, lost, model) == np.inf
+
+
+def test_the_views_choose_the_labelling_they_agree_on_over_the_best_fit_alone():
+    """The direct view's best-fitting labelling has mark 3 slipped along the lip, onto a dark
+    spot that lies on its epipolar line: the rays agree, the triangulated mark is off the
+    layout. The views keep the direct view's other labelling."""
+    c1, c2, _ = rig()
+    model, X = affine_layout()
+    cams, true = labelled(X)
+    slipped = true[0].copy()
+    slipped[3] = along_epipolar(c1, c2, X, 3, 12.0)
+    cand = [np.vstack([true[0], slipped[3]]), true[1]]
+    tries = [[(0.02, slipped, DIAMETER_PX, cand[0]), (0.03, true[0], DIAMETER_PX, cand[0])],
+             [(0.03, true[1], DIAMETER_PX, cand[1])]]
+    pick, out, moved, disagree = most_agreeing(tries, cams, model, MAX_GAP_MM, RADIUS_PX,
+                                               TAKEN_PX)
+    assert pick == (1, 0)
+    np.testing.assert_allclose(out, true)
+    assert not moved.any() and not disagree.any()
+
+
+def test_of_two_labellings_of_the_same_dots_the_better_fit_is_kept(rng):
+    """Two top-hat sizes label the same dots, centred a little differently: the layout's fit
+    decides, as it would in the view alone, not the few hundredths of a millimetre by which
+    the centres move the triangulated marks."""
+    model, X = affine_layout()
+    cams, true = labelled(X)
+    tries = [[(0.04, true[0], DIAMETER_PX, true[0]),
+              (0.02, true[0] + rng.normal(scale=0.4, size=(17, 2)), DIAMETER_PX, true[0])],
+             [(0.03, true[1], DIAMETER_PX, true[1])]]
+    residual = [layout_residual_mm(cams, np.stack([t[1], true[1]]), model) for t in tries[0]]
+    assert residual[0] < 1e-6 < residual[1]
+    pick, out, _, _ = most_agreeing(tries, cams, model, MAX_GAP_MM, RADIUS_PX, TAKEN_PX)
+    assert pick == (1, 0)
+    np.testing.assert_array_equal(out[0], tries[0][1][1])
+
+
+def test_labellings_that_all_disagree_wholesale_are_refused():
+    model, X = affine_layout()
+    cams, true = labelled(X)
+    low = true.copy()
+    low[1, :, 1] += 12.0
+    tries = [[(0.02, low[0], DIAMETER_PX, low[0])],
+             [(0.03, low[1], DIAMETER_PX, low[1]), (0.04, low[1] + [0.0, 3.0], DIAMETER_PX,
+                                                    low[1])]]
+    with pytest.raises(ValueError, match="disagree on 17 of 17 marks"):
+        most_agreeing(tries, cams, model, MAX_GAP_MM, RADIUS_PX, TAKEN_PX)

@@ -11,6 +11,8 @@ lip border below or above is caught; one taken along the border is not.
 
 from __future__ import annotations
 
+import itertools
+
 import numpy as np
 
 from lipphys.observe.triangulate import closest_point, pixel_rays
@@ -42,13 +44,102 @@ def ray_gaps(cameras, uv_direct, uv_mirror):
     gap_px : (N,) ndarray
         The same in direct-view pixels at the rays' meeting point (focal length / depth).
     """
-    c1, d1 = pixel_rays(cameras["direct"], uv_direct)
-    c2, d2 = pixel_rays(cameras["mirror_flipped"], uv_mirror)
-    xyz, gap, _ = closest_point(c1, d1, c2, d2, min_angle_deg=0.0)
+    xyz, gap = _meet(cameras, uv_direct, uv_mirror)
     direct = cameras["direct"]
     depth = xyz @ np.asarray(direct["R"], float)[2] + np.asarray(direct["t"], float)[2]
     with np.errstate(invalid="ignore", divide="ignore"):
         return gap, gap * np.asarray(direct["K"], float)[0, 0] / depth
+
+
+def _meet(cameras, uv_direct, uv_mirror):
+    """Where the rays through two views' pixels meet (N, 3), and how far apart they pass."""
+    c1, d1 = pixel_rays(cameras["direct"], uv_direct)
+    c2, d2 = pixel_rays(cameras["mirror_flipped"], uv_mirror)
+    xyz, gap, _ = closest_point(c1, d1, c2, d2, min_angle_deg=0.0)
+    return xyz, gap
+
+
+def layout_residual_mm(cameras, labels, model_marks):
+    """How far the marks triangulated from two views' labels lie from the marker layout.
+
+    The model's marker nodes, mapped by the best affine map (least squares) onto the marks
+    triangulated from the labels, miss them by this RMS distance. The subject's lips are
+    not the model's, but their marks keep its layout up to a smooth map; a label slipped
+    along the lip, which the views' epipolar lines cannot see, puts its mark off the lip.
+
+    Parameters
+    ----------
+    cameras : dict
+    labels : (2, P, 2) ndarray
+        Direct and mirror labels; the first ``len(model_marks)`` are the lip marks.
+    model_marks : (M, 3) ndarray
+
+    Returns
+    -------
+    float
+        mm; infinite where a label is missing.
+    """
+    n = len(model_marks)
+    xyz, _ = _meet(cameras, labels[0][:n], labels[1][:n])
+    if not np.isfinite(xyz).all():
+        return np.inf
+    design = np.column_stack([np.asarray(model_marks, float), np.ones(n)])
+    affine, *_ = np.linalg.lstsq(design, xyz, rcond=None)
+    return float(np.sqrt(((design @ affine - xyz) ** 2).sum(axis=1).mean()))
+
+
+def most_agreeing(tries, cameras, model_marks, max_gap_mm, radius_px, taken_px):
+    """Of each view's labellings of the first frame, the pair the two views agree on best.
+
+    Each view is labelled several ways (``lipphys.observe.layout.first_frame_tries``: top-hat
+    sizes and kinds of candidate); alone, the best fit of the layout wins, but a
+    slipped label fits the layout nearly as well as the right one. Every pair of a direct
+    and a mirror labelling is mended (``agree_labels``); kept are the pairs whose views
+    still disagree on the fewest marks, of these the labelling whose triangulated marks lie
+    nearest the marker layout (``layout_residual_mm``), and of the pairs that label the same
+    dots as it (every mark within ``taken_px``) the one whose layout fits the views best.
+
+    Parameters
+    ----------
+    tries : sequence of two lists of (misfit, labels, diameter, candidates)
+        Each view's labellings: the layout fit's misfit, the (P, 2) labels, the dots'
+        diameter (px) and the candidate dots (K, 2) to mend from.
+    cameras : dict
+    model_marks : (M, 3) ndarray
+    max_gap_mm, radius_px, taken_px : float
+        As ``agree_labels``.
+
+    Returns
+    -------
+    pick : (int, int)
+        The chosen direct and mirror labelling.
+    labels, moved, disagree
+        As ``agree_labels`` returns them for that pair.
+
+    Raises
+    ------
+    ValueError
+        Where every pair disagrees wholesale (``agree_labels``).
+    """
+    found, error = [], None
+    for i, j in itertools.product(range(len(tries[0])), range(len(tries[1]))):
+        a, b = tries[0][i], tries[1][j]
+        try:
+            mended = agree_labels(np.stack([a[1], b[1]]), [a[3], b[3]], cameras, max_gap_mm,
+                                  (a[2] + b[2]) / 2, radius_px, taken_px)
+        except ValueError as err:
+            error = err
+            continue
+        found.append(((i, j), a[0] + b[0], mended))
+    if not found:
+        raise error
+    fewest = min(int(m[2].sum()) for _, _, m in found)
+    found = [f for f in found if int(f[2][2].sum()) == fewest]
+    nearest = min(found, key=lambda f: layout_residual_mm(cameras, f[2][0], model_marks))
+    same = [f for f in found
+            if (np.linalg.norm(f[2][0] - nearest[2][0], axis=2) < taken_px).all()]
+    pick, _, mended = min(same, key=lambda f: f[1])
+    return (pick, *mended)
 
 
 def agree_labels(start, candidates, cameras, max_gap_mm, diameter_px, radius_px, taken_px):

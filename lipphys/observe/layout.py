@@ -111,19 +111,36 @@ def _fit_layout(cand, model_marks, yaw_range_deg):
 
 def label_first_frame(img, model_marks, contrast, edge, max_line_ratio=1.0,
                       first_size_px=FIRST_TOPHAT_PX):
-    """The 17 marks in the first frame of one view, and the size of its dots.
+    """The 17 marks in the first frame of one view, and the size of its dots: the labelling
+    of ``first_frame_tries`` that fits the marker layout best (parameters as there).
+
+    Returns
+    -------
+    start : (17, 2) ndarray
+    diameter : float
+        Median dot diameter (px).
+    """
+    _, start, diameter = first_frame_tries(img, model_marks, contrast, edge, max_line_ratio,
+                                           first_size_px)[0]
+    return start, diameter
+
+
+def first_frame_tries(img, model_marks, contrast, edge, max_line_ratio=1.0,
+                      first_size_px=FIRST_TOPHAT_PX):
+    """The ways of labelling the 17 marks in the first frame of one view, the best fit first.
 
     A first pass with a generous top-hat measures the dots' diameter d (from dark blobs, or
     where too few blobs stand apart, from prominent peaks, ``peak_candidates``). The top-hat must
     then be small enough to separate a mouth-corner dot from the dark corner it touches, yet
     large enough to hold a whole dot: the labelling is repeated with discs of 1.2, 1.4 and
     1.6 d, each with the blobs and with the peaks as candidates (a dot merged with the mouth's
-    dark corner is no compact blob, but it is a prominent peak), and the one whose dots fit
-    the marker layout best is kept. Candidates through which a dark line runs
-    (``line_through`` at ``max_line_ratio`` or more: knots of shading on the closed mouth's
-    line) are left out: the layout fit has nothing else to tell them from a dot, and where
-    a subject's marks lie off the model's layout it takes a knot at the layout's place over
-    the dot beside it.
+    dark corner is no compact blob, but it is a prominent peak): each is a labelling. Alone,
+    a view keeps the one whose dots fit the marker layout best; with the other view, the
+    two views choose together (``lipphys.observe.agree.most_agreeing``). Candidates through
+    which a dark line runs (``line_through`` at ``max_line_ratio`` or more: knots of shading
+    on the closed mouth's line) are left out: the layout fit has nothing else to tell them
+    from a dot, and where a subject's marks lie off the model's layout it takes a knot at the
+    layout's place over the dot beside it.
 
     Parameters
     ----------
@@ -139,9 +156,15 @@ def label_first_frame(img, model_marks, contrast, edge, max_line_ratio=1.0,
 
     Returns
     -------
-    start : (17, 2) ndarray
-    diameter : float
-        Median dot diameter (px).
+    list of (misfit, start, diameter)
+        The layout fit's RMS residual (a fraction of the mouth width), the (17, 2) marks and
+        the median dot diameter (px) of each labelling, the least misfit first (at least
+        one: the first pass's where no disc gives one).
+
+    Raises
+    ------
+    ValueError
+        Where the first pass finds no labelling (``label_dots``).
     """
     H, W = img.shape
 
@@ -164,9 +187,10 @@ def label_first_frame(img, model_marks, contrast, edge, max_line_ratio=1.0,
     # The dots' size from dark blobs; where too few stand apart (dots merged with the dark
     # bands of short lips), from prominent top-hat peaks.
     try:
-        _, start, diameter = attempt(first_size_px)
+        first = attempt(first_size_px)
     except ValueError:
-        _, start, diameter = attempt(first_size_px, peaks=True)
+        first = attempt(first_size_px, peaks=True)
+    diameter = first[2]
     sizes = sorted({int(round(f * diameter)) | 1 for f in LABEL_TOPHAT_PER_DIAMETER})
     tries = []
     # Both kinds of candidate at every size: a dot merged with the mouth's dark corner is no
@@ -176,9 +200,7 @@ def label_first_frame(img, model_marks, contrast, edge, max_line_ratio=1.0,
             tries.append(attempt(size, as_peaks))
         except ValueError:
             continue
-    if tries:
-        _, start, diameter = min(tries, key=lambda m: m[0])
-    return start, diameter
+    return sorted(tries, key=lambda m: m[0]) if tries else [first]
 
 
 def motion_neighbours(model_marks, tol=CORNER_TOL):

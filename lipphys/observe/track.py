@@ -26,7 +26,7 @@ import numpy as np
 from lipphys.core.marks import N_POINTS, VIEWS
 from lipphys.core.procs import worker_pool
 from lipphys.core.video import split_view
-from lipphys.observe.agree import agree_labels
+from lipphys.observe.agree import most_agreeing
 from lipphys.observe.corrections import apply_corrections
 from lipphys.observe.dots import (
     CENTRE_RADIUS_PER_DIAMETER,
@@ -40,7 +40,7 @@ from lipphys.observe.dots import (
 )
 from lipphys.observe.layout import (
     carry_along,
-    label_first_frame,
+    first_frame_tries,
     layout_misfit,
     motion_neighbours,
 )
@@ -628,10 +628,13 @@ class ViewImages:
 def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=np.inf):
     """The 17 marks in the first frame of both views, and each view's dot size.
 
-    Each view is labelled from the model's marker layout (``label_first_frame``) and centred
-    on its dots (``refine_centres``). With the rig's cameras, marks whose two views disagree
-    are relabelled from the first frame's dots (``agree_labels``: the rays through a mark's
-    two dots must meet within ``max_gap_mm``, as the triangulation requires).
+    Each view is labelled several ways from the model's marker layout
+    (``first_frame_tries``), each centred on its dots (``refine_centres``). Alone, a view
+    keeps its best fit of the layout. With the rig's cameras the two views choose together
+    (``most_agreeing``): marks whose two views disagree are relabelled from the first
+    frame's dots (``agree_labels``: the rays through a mark's two dots must meet within
+    ``max_gap_mm``, as the triangulation requires), and the pair of labellings kept is the
+    one the views agree on best.
 
     Parameters
     ----------
@@ -653,39 +656,46 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
     size : (2,) int ndarray
         Each view's top-hat disc (px) for its dots.
     """
-    start, sizes, diameters = np.zeros((2, N_POINTS, 2)), np.zeros(2, int), np.zeros(2)
-    inks, radii, dots = [], [], []
     W = views[0].shape[1]
+    tries, sizes = [], []
     for v, img in enumerate(views):
         edge = split if v == 0 else W - 1 - split
         try:
-            labels, diameter = label_first_frame(img, model_marks, cfg["dot_contrast"], edge,
-                                                 cfg["first_line_ratio"])
+            found = first_frame_tries(img, model_marks, cfg["dot_contrast"], edge,
+                                      cfg["first_line_ratio"])
         except ValueError as err:
             raise ValueError(f"first frame, {VIEWS[v]} view: {err}; the marks must all be "
                              f"visible in frame 0") from err
-        log.info("%s view: ink dots about %.1f px across", VIEWS[v], diameter)
-        diameters[v] = diameter
-        sizes[v] = int(round(TOPHAT_PER_DIAMETER * diameter)) | 1
-        inks.append(ink_map(img, int(sizes[v])))
-        radii.append(CENTRE_RADIUS_PER_DIAMETER * diameter)
-        start[v] = refine_centres(inks[v], labels, radii[v])
-        if cameras is not None:  # the candidates to relabel from, centred as the labels are
-            found = frame_dots(img, start[v], int(sizes[v]), cfg["dot_contrast"],
-                               cfg["first_line_ratio"])[0]
-            dots.append(refine_centres(inks[v], found, radii[v]))
+        inks, view_tries, view_sizes = {}, [], []
+        for misfit, labels, diameter in found[:1] if cameras is None else found:
+            size = int(round(TOPHAT_PER_DIAMETER * diameter)) | 1
+            if size not in inks:
+                inks[size] = ink_map(img, size)
+            radius = CENTRE_RADIUS_PER_DIAMETER * diameter
+            labels = refine_centres(inks[size], labels, radius)
+            # The candidates to relabel from, centred as the labels are.
+            dots = None if cameras is None else refine_centres(
+                inks[size], frame_dots(img, labels, size, cfg["dot_contrast"],
+                                       cfg["first_line_ratio"])[0], radius)
+            view_tries.append((misfit, labels, diameter, dots))
+            view_sizes.append(size)
+        tries.append(view_tries)
+        sizes.append(view_sizes)
     if cameras is None:
-        return start, sizes
-    agreed, moved, disagree = agree_labels(start, dots, cameras, max_gap_mm, diameters.mean(),
-                                           cfg["max_layout_px"], cfg["min_separation_px"])
-    start = agreed
-    if moved.any():
-        log.info("first frame: marks %s relabelled where the two views disagreed",
-                 np.flatnonzero(moved).tolist())
-    if disagree.any():
-        log.warning("first frame: the two views still disagree on marks %s",
-                    np.flatnonzero(disagree).tolist())
-    return start, sizes
+        pick, start = (0, 0), np.stack([tries[v][0][1] for v in range(2)])
+    else:
+        pick, start, moved, disagree = most_agreeing(
+            tries, cameras, model_marks, max_gap_mm, cfg["max_layout_px"],
+            cfg["min_separation_px"])
+        if moved.any():
+            log.info("first frame: marks %s relabelled where the two views disagreed",
+                     np.flatnonzero(moved).tolist())
+        if disagree.any():
+            log.warning("first frame: the two views still disagree on marks %s",
+                        np.flatnonzero(disagree).tolist())
+    for v in range(2):
+        log.info("%s view: ink dots about %.1f px across", VIEWS[v], tries[v][pick[v]][2])
+    return start, np.array([sizes[v][pick[v]] for v in range(2)])
 
 
 #: What the worker processes of ``track_footage`` track, set before they fork (the frames
