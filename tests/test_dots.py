@@ -92,3 +92,16 @@ def test_frame_dots_leave_out_peaks_on_a_line(config):
     found, _ = frame_dots(img, pred, 13, 25, config["observe"]["track"]["max_line_ratio"])
     assert not len(near_line(found))  # ... unless checked
     assert np.linalg.norm(found - [40.0, 60.0], axis=1).min() < 0.3  # the dot stays
+
+
+def test_ink_at_reads_the_smoothed_top_hat_at_the_nearest_pixel():
+    import cv2
+
+    from lipphys.observe.dots import ink_at
+
+    ink = np.zeros((40, 60), np.float32)
+    ink[20, 30] = 100.0
+    smooth = cv2.GaussianBlur(ink, (0, 0), 1.0)
+    got = ink_at(ink, [[30.2, 19.8], [31.4, 20.0], [-5.0, 100.0]])
+    np.testing.assert_allclose(got, [smooth[20, 30], smooth[20, 31], smooth[39, 0]])
+    assert got[0] > got[1] > 0

@@ -103,3 +103,26 @@ def test_knots_on_the_mouth_line_are_no_dots_in_the_first_frame(lip):
     start, _ = layout.label_first_frame(img, marks, 25.0, edge=700, max_line_ratio=0.7)
     err = np.linalg.norm(start - true, axis=1)
     assert err.max() < 1.5, np.round(err, 1)
+
+
+def test_a_faint_knot_at_a_marks_layout_place_does_not_take_the_place_of_its_dot(lip):
+    """A subject's dots lie some pixels off the model's layout (here 4 px RMS). Where mark
+    p's dot lies 6 px off its place and a faint knot of shading (a twentieth of the dots'
+    darkness) sits right at the place, the nearest candidate is the knot; weighed by how
+    dark each is, the dot wins, and no other mark changes."""
+    marks = lip.nodes[lip.markers]
+    place = np.column_stack([marks[:, 0], -marks[:, 1]]) * 100 + [640, 360]
+    dots = place + np.random.default_rng(3).normal(scale=4.0, size=place.shape)
+    nose = [place[:, 0].mean(), place[:, 1].min() - 60]
+    for p in (0, 5, 7, 13):
+        for off in ([6.0, 0.0], [0.0, 6.0]):
+            here = dots.copy()
+            here[p] = place[p] + off
+            cand = np.vstack([nose, here, place[p]])
+            by_place = layout.label_dots(cand, marks)
+            np.testing.assert_allclose(by_place[p], place[p])
+            weighed = layout.label_dots(cand, marks,
+                                        darkness=np.r_[60.0, np.full(16, 60.0), 3.0])
+            np.testing.assert_allclose(weighed[p], here[p])
+            np.testing.assert_allclose(np.delete(weighed, p, axis=0),
+                                       np.delete(np.vstack([here, [nose]]), p, axis=0))

@@ -24,6 +24,22 @@ def ink_map(img, size_px=FIRST_TOPHAT_PX):
     return cv2.morphologyEx(cv2.GaussianBlur(img, (0, 0), 0.7), cv2.MORPH_BLACKHAT, disc)
 
 
+def ink_at(ink, points):
+    """How dark the ink is at each point: the top-hat (``ink_map``), smoothed as its peaks
+    are found (``ink_peaks``), at the nearest pixel, (K,) ndarray.
+
+    Parameters
+    ----------
+    ink : (H, W) float32 ndarray
+    points : (K, 2) ndarray
+    """
+    points = np.asarray(points, float).reshape(-1, 2)
+    H, W = ink.shape
+    iu = np.clip(np.rint(points[:, 0]).astype(int), 0, W - 1)
+    iv = np.clip(np.rint(points[:, 1]).astype(int), 0, H - 1)
+    return cv2.GaussianBlur(ink, (0, 0), 1.0)[iv, iu]
+
+
 def find_dots(img, n_dots=None, min_area=6, max_area=400, contrast=25.0,
               size_px=FIRST_TOPHAT_PX,
               max_aspect=3.5, return_area=False):

@@ -12,6 +12,7 @@ from lipphys.observe.dots import (
     FIRST_TOPHAT_PX,
     TOPHAT_PER_DIAMETER,
     find_dots,
+    ink_at,
     ink_map,
     line_through,
     peak_candidates,
@@ -25,7 +26,8 @@ BORDER_PX = 12
 LABEL_TOPHAT_PER_DIAMETER = (1.2, 1.4, 1.6)
 
 
-def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_misfit=False):
+def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_misfit=False,
+               darkness=None):
     """Find and label the 17 marks of one view among candidate dots, from the known layout.
 
     The 16 lip marks are matched to the model's marker nodes (``model_marks``, the layout of
@@ -44,6 +46,8 @@ def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_m
     yaw_range_deg : float
     max_residual : float
         Largest acceptable RMS misfit, as a fraction of the mouth width.
+    darkness : (K,) ndarray, optional
+        Each candidate's ink (``ink_at``): the assignment weighs it (``_fit_layout``).
 
     Returns
     -------
@@ -60,7 +64,8 @@ def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_m
     misfit = np.inf
     for k in range(min(len(dots), N_POINTS + 3)):
         nose = dots[k]
-        misfit, lips = _fit_layout(np.delete(dots, k, axis=0), model_marks, yaw_range_deg)
+        misfit, lips = _fit_layout(np.delete(dots, k, axis=0), model_marks, yaw_range_deg,
+                                   None if darkness is None else np.delete(darkness, k))
         width = np.ptp(lips[:, 0])
         if misfit <= max_residual and nose[1] < lips[:, 1].min() and \
                 abs(nose[0] - lips[:, 0].mean()) < width:
@@ -72,8 +77,16 @@ def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_m
     raise ValueError("no ink dot above the mouth where the nose mark should be")
 
 
-def _fit_layout(cand, model_marks, yaw_range_deg):
+def _fit_layout(cand, model_marks, yaw_range_deg, darkness=None):
     """Best affine + one-to-one fit of the lip-mark layout to candidate dots over yaw.
+
+    The first assignment is by distance from the layout's place. With ``darkness`` (K,),
+    each later one weighs a candidate's distance against how dark it is, as the negative
+    log-likelihood of a mark's dot: a Gaussian misplacement as wide as the fit's current RMS
+    residual, and a prior on being ink in proportion to the candidate's darkness against
+    the median of the dots assigned (capped at 1). A subject's marks lie some pixels off
+    the model's layout, and a faint knot of shading at a mark's place in the layout would
+    otherwise take the place of the mark's own dot beside it.
 
     Returns
     -------
@@ -94,9 +107,14 @@ def _fit_layout(cand, model_marks, yaw_range_deg):
         scale = np.ptp(top, axis=0) / np.maximum(np.ptp(layout, axis=0), 1e-9)
         A = np.diag(scale)
         b = top.mean(0) - layout.mean(0) @ A
+        rows = cols = None
         for _ in range(8):
             pred = layout @ A + b
             cost = np.linalg.norm(pred[:, None] - cand[None], axis=2)
+            if darkness is not None and cols is not None:
+                sigma = max(np.sqrt((cost[rows, cols] ** 2).mean()), 1.0)
+                prior = np.clip(darkness / np.median(darkness[cols]), 1e-3, 1.0)
+                cost = 0.5 * (cost / sigma) ** 2 - np.log(prior)[None]
             rows, cols = linear_sum_assignment(cost)
             X = np.column_stack([layout[rows], np.ones(len(rows))])
             sol, *_ = np.linalg.lstsq(X, cand[cols], rcond=None)
@@ -177,10 +195,12 @@ def first_frame_tries(img, model_marks, contrast, edge, max_line_ratio=1.0,
         b = BORDER_PX
         cand = cand[(np.abs(cand[:, 0] - edge) > b) & (cand[:, 0] > b) & (cand[:, 0] < W - 1 - b)
                     & (cand[:, 1] > b) & (cand[:, 1] < H - 1 - b)]
+        ink = ink_map(img, size)
         if max_line_ratio < 1.0 and len(cand):
-            on_line = line_through(ink_map(img, size), cand[:, :2], size / TOPHAT_PER_DIAMETER)
+            on_line = line_through(ink, cand[:, :2], size / TOPHAT_PER_DIAMETER)
             cand = cand[on_line < max_line_ratio]
-        start, misfit = label_dots(cand[:, :2], model_marks, return_misfit=True)
+        start, misfit = label_dots(cand[:, :2], model_marks, return_misfit=True,
+                                   darkness=ink_at(ink, cand[:, :2]))
         rows = [int(np.argmin(np.linalg.norm(cand[:, :2] - p, axis=1))) for p in start]
         return misfit, start, 2 * np.sqrt(np.median(cand[rows, 2]) / np.pi)
 
