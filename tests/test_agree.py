@@ -221,3 +221,23 @@ def test_labellings_that_all_disagree_wholesale_are_refused():
                                                     low[1])]]
     with pytest.raises(ValueError, match="disagree on 17 of 17 marks"):
         most_agreeing(tries, cams, model, MAX_GAP_MM, RADIUS_PX, TAKEN_PX)
+
+
+def test_labels_of_no_layout_of_the_marks_are_refused_and_a_layout_with_slips_is_not():
+    """Marks labelled consistently in both views but shuffled: every pair of rays meets (no
+    view disagrees), yet the marks lie farther from the layout than from each other. Two
+    marks swapped between neighbours still fit it."""
+    from lipphys.observe.agree import check_layout_fit
+
+    model, X = affine_layout()
+    cams, true = labelled(X)
+    check_layout_fit(cams, true, model)
+    swapped = true.copy()
+    swapped[:, [1, 2]] = swapped[:, [2, 1]]
+    check_layout_fit(cams, swapped, model)
+    order = np.r_[np.random.default_rng(5).permutation(16), 16]
+    shuffled = true[:, order]
+    assert (ray_gaps(cams, shuffled[0], shuffled[1])[0] < 1e-6).all()
+    with pytest.raises(ValueError, match=r"do not fit the marker layout: .* mm \(RMS\) .* mm "
+                                         r"from each other"):
+        check_layout_fit(cams, shuffled, model)

@@ -79,13 +79,41 @@ def layout_residual_mm(cameras, labels, model_marks):
     float
         mm; infinite where a label is missing.
     """
+    return _layout_fit(cameras, labels, model_marks)[0]
+
+
+def _layout_fit(cameras, labels, model_marks):
+    """``layout_residual_mm`` and the triangulated marks (M, 3)."""
     n = len(model_marks)
     xyz, _ = _meet(cameras, labels[0][:n], labels[1][:n])
     if not np.isfinite(xyz).all():
-        return np.inf
+        return np.inf, xyz
     design = np.column_stack([np.asarray(model_marks, float), np.ones(n)])
     affine, *_ = np.linalg.lstsq(design, xyz, rcond=None)
-    return float(np.sqrt(((design @ affine - xyz) ** 2).sum(axis=1).mean()))
+    return float(np.sqrt(((design @ affine - xyz) ** 2).sum(axis=1).mean())), xyz
+
+
+def check_layout_fit(cameras, labels, model_marks):
+    """Refuse first-frame labels whose marks, triangulated, lie on average as far from the
+    marker layout (``layout_residual_mm``) as from each other (the median distance of a mark
+    to its nearest): such labels are of no layout of these marks, and tracks started from
+    them would be another mark's or none.
+
+    Raises
+    ------
+    ValueError
+        Saying both distances.
+    """
+    residual, xyz = _layout_fit(cameras, labels, model_marks)
+    gaps = np.linalg.norm(xyz[:, None] - xyz[None], axis=2)
+    np.fill_diagonal(gaps, np.inf)
+    spacing = float(np.median(gaps.min(axis=1)))
+    if not residual < spacing:
+        raise ValueError(f"the first frame's labels do not fit the marker layout: the marks "
+                         f"triangulated from them lie {residual:.1f} mm (RMS) from the best "
+                         f"affine image of the model's marker layout, and {spacing:.1f} mm "
+                         f"from each other (median to the nearest); are all the marks "
+                         f"visible and distinct in frame 0?")
 
 
 def most_agreeing(tries, cameras, model_marks, max_gap_mm, radius_px, taken_px):

@@ -26,7 +26,7 @@ import numpy as np
 from lipphys.core.marks import N_POINTS, VIEWS
 from lipphys.core.procs import worker_pool
 from lipphys.core.video import split_view
-from lipphys.observe.agree import most_agreeing
+from lipphys.observe.agree import check_layout_fit, most_agreeing
 from lipphys.observe.corrections import apply_corrections
 from lipphys.observe.dots import (
     CENTRE_RADIUS_PER_DIAMETER,
@@ -687,6 +687,7 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
         pick, start, moved, disagree = most_agreeing(
             tries, cameras, model_marks, max_gap_mm, cfg["max_layout_px"],
             cfg["min_separation_px"])
+        check_layout_fit(cameras, start, model_marks)
         if moved.any():
             log.info("first frame: marks %s relabelled where the two views disagreed",
                      np.flatnonzero(moved).tolist())
