@@ -3,10 +3,12 @@ mirror view lie on each other's epipolar lines, so the rays through them meet (p
 section 3: the two views of one frame are of one calibrated rig).
 
 Each view's first frame is labelled alone, from the model's marker layout
-(``lipphys.observe.layout``). Where a subject's marks lie off the layout, a view can give a
-mark the dot beside it; the other view, labelled independently, rarely makes the same
-mistake. The rig's epipolar lines run nearly along the image rows, so a dot taken from the
-lip border below or above is caught; one taken along the border is not.
+(``lipphys.observe.layout``), several ways. Where a subject's marks lie off the layout, a view
+can give a mark the dot beside it; the other view, labelled independently, rarely makes the
+same mistake. The rig's epipolar lines run nearly along the image rows, so a dot taken from
+the lip border below or above is caught by the rays' gap (``agree_labels``); one taken along
+the border only by where the triangulated mark then lies, off the layout in depth
+(``layout_residual_mm``, with which ``most_agreeing`` chooses among the views' labellings).
 """
 
 from __future__ import annotations

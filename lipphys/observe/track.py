@@ -634,7 +634,8 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
     (``most_agreeing``): marks whose two views disagree are relabelled from the first
     frame's dots (``agree_labels``: the rays through a mark's two dots must meet within
     ``max_gap_mm``, as the triangulation requires), and the pair of labellings kept is the
-    one the views agree on best.
+    one the views agree on best; labels that fit no layout of the marks are refused
+    (``check_layout_fit``).
 
     Parameters
     ----------
@@ -655,6 +656,12 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
     start : (2, 17, 2) ndarray
     size : (2,) int ndarray
         Each view's top-hat disc (px) for its dots.
+
+    Raises
+    ------
+    ValueError
+        Where a view has no labelling, or (with the cameras) the views disagree wholesale or
+        their labels fit no layout of the marks.
     """
     W = views[0].shape[1]
     tries, sizes = [], []
