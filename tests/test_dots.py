@@ -105,3 +105,20 @@ def test_ink_at_reads_the_smoothed_top_hat_at_the_nearest_pixel():
     got = ink_at(ink, [[30.2, 19.8], [31.4, 20.0], [-5.0, 100.0]])
     np.testing.assert_allclose(got, [smooth[20, 30], smooth[20, 31], smooth[39, 0]])
     assert got[0] > got[1] > 0
+
+
+def test_a_knot_on_a_dark_band_stands_out_less_than_a_dot_as_dark():
+    """The same top-hat darkness on a dot and on a band of shading running through a point:
+    the dot keeps nearly all of it, the band's knot next to none."""
+    from lipphys.observe.dots import ink_at, ink_standout
+
+    ink = np.zeros((60, 160), np.float32)
+    yy, xx = np.mgrid[:60, :160]
+    ink[(xx - 30) ** 2 + (yy - 30) ** 2 <= 16] = 60.0  # a dot 9 px across
+    ink[27:34, 60:150] = 60.0  # a band as dark, 7 px wide
+    points = np.array([[30.0, 30.0], [100.0, 30.0]])
+    dark = ink_at(ink, points)
+    assert abs(dark[0] - dark[1]) < 0.1 * dark[0]
+    standout = ink_standout(ink, points, 9.0)
+    assert standout[0] > 0.8 * dark[0] and standout[1] < 0.1 * dark[1]
+    assert ink_standout(ink, np.zeros((0, 2)), 9.0).shape == (0,)

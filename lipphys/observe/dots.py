@@ -40,6 +40,25 @@ def ink_at(ink, points):
     return cv2.GaussianBlur(ink, (0, 0), 1.0)[iv, iu]
 
 
+def ink_standout(ink, points, ring_px):
+    """How far each point's ink stands out from every dark line through it: its darkness
+    (``ink_at``) times one less the line ratio (``line_through``), (K,) ndarray, >= 0. An ink
+    dot keeps nearly all its darkness; a knot on a band of shading as dark (the rim of a
+    lip, the mouth line) keeps little, however dark it is.
+
+    Parameters
+    ----------
+    ink : (H, W) float32 ndarray
+    points : (K, 2) ndarray
+    ring_px : float
+        As ``line_through``: about a dot's diameter.
+    """
+    points = np.asarray(points, float).reshape(-1, 2)
+    if not len(points):
+        return np.zeros(0)
+    return ink_at(ink, points) * np.clip(1.0 - line_through(ink, points, ring_px), 0.0, 1.0)
+
+
 def find_dots(img, n_dots=None, min_area=6, max_area=400, contrast=25.0,
               size_px=FIRST_TOPHAT_PX,
               max_aspect=3.5, return_area=False):

@@ -12,8 +12,8 @@ from lipphys.observe.dots import (
     FIRST_TOPHAT_PX,
     TOPHAT_PER_DIAMETER,
     find_dots,
-    ink_at,
     ink_map,
+    ink_standout,
     line_through,
     peak_candidates,
 )
@@ -47,7 +47,8 @@ def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_m
     max_residual : float
         Largest acceptable RMS misfit, as a fraction of the mouth width.
     darkness : (K,) ndarray, optional
-        Each candidate's ink (``ink_at``): the assignment weighs it (``_fit_layout``).
+        How far each candidate's ink stands out (``ink_standout``): the assignment weighs
+        it (``_fit_layout``).
 
     Returns
     -------
@@ -85,8 +86,9 @@ def _fit_layout(cand, model_marks, yaw_range_deg, darkness=None):
     log-likelihood of a mark's dot: a Gaussian misplacement as wide as the fit's current RMS
     residual, and a prior on being ink in proportion to the candidate's darkness against
     the median of the dots assigned (capped at 1). A subject's marks lie some pixels off
-    the model's layout, and a faint knot of shading at a mark's place in the layout would
-    otherwise take the place of the mark's own dot beside it.
+    the model's layout, and a knot of shading at a mark's place in the layout (faint, or on
+    a dark band that runs through it, ``ink_standout``) would otherwise take the place of
+    the mark's own dot beside it.
 
     Returns
     -------
@@ -196,11 +198,11 @@ def first_frame_tries(img, model_marks, contrast, edge, max_line_ratio=1.0,
         cand = cand[(np.abs(cand[:, 0] - edge) > b) & (cand[:, 0] > b) & (cand[:, 0] < W - 1 - b)
                     & (cand[:, 1] > b) & (cand[:, 1] < H - 1 - b)]
         ink = ink_map(img, size)
+        ring = size / TOPHAT_PER_DIAMETER
         if max_line_ratio < 1.0 and len(cand):
-            on_line = line_through(ink, cand[:, :2], size / TOPHAT_PER_DIAMETER)
-            cand = cand[on_line < max_line_ratio]
+            cand = cand[line_through(ink, cand[:, :2], ring) < max_line_ratio]
         start, misfit = label_dots(cand[:, :2], model_marks, return_misfit=True,
-                                   darkness=ink_at(ink, cand[:, :2]))
+                                   darkness=ink_standout(ink, cand[:, :2], ring))
         rows = [int(np.argmin(np.linalg.norm(cand[:, :2] - p, axis=1))) for p in start]
         return misfit, start, 2 * np.sqrt(np.median(cand[rows, 2]) / np.pi)
 
