@@ -126,3 +126,21 @@ def test_a_faint_knot_at_a_marks_layout_place_does_not_take_the_place_of_its_dot
             np.testing.assert_allclose(weighed[p], here[p])
             np.testing.assert_allclose(np.delete(weighed, p, axis=0),
                                        np.delete(np.vstack([here, [nose]]), p, axis=0))
+
+
+def test_a_dot_missing_from_the_candidates_costs_one_mark_not_a_chain(lip):
+    """With one mark's dot not among the candidates (merged with a lip's rim), the
+    one-to-one fit by distance shifts its neighbours, each onto the next dot; weighed, the
+    mark goes unassigned and takes its place in the fitted layout, every other mark its dot."""
+    marks = lip.nodes[lip.markers]
+    place = np.column_stack([marks[:, 0], -marks[:, 1]]) * 100 + [640, 360]
+    dots = place + np.random.default_rng(3).normal(scale=2.0, size=place.shape)
+    nose = [place[:, 0].mean(), place[:, 1].min() - 60]
+    for p in (3, 6, 12, 15):
+        others = np.delete(np.arange(16), p)
+        cand = np.vstack([nose, dots[others], [[400, 600], [900, 150]]])
+        by_place = layout.label_dots(cand, marks)
+        assert not np.allclose(by_place[others], dots[others])  # a chain moved
+        weighed = layout.label_dots(cand, marks, darkness=np.full(len(cand), 60.0))
+        np.testing.assert_allclose(weighed[others], dots[others])
+        assert np.linalg.norm(weighed[p] - place[p]) < 5.0

@@ -21,6 +21,11 @@ from lipphys.observe.dots import (
 #: Candidate dots closer than this (px) to the image's border or to the filled-in half of the
 #: other view are artefacts: the top-hat sees the edge of the face against the wall as ink.
 BORDER_PX = 12
+#: A mark whose dot would lie farther than this many RMS residuals of the layout fit from its
+#: place (at a dot's darkness) is not among the candidates -- a dot merged with a lip's rim is
+#: neither blob nor peak -- and takes its place in the fitted layout: one-to-one, its
+#: neighbours would otherwise each be shifted onto the next dot to fill it.
+MISSING_SIGMA = 3.0
 #: Top-hat discs, in dot diameters, with which the first frame is labelled (the best layout
 #: fit wins): a whole dot must fit, but the mouth corner must stay apart from a dot on it.
 LABEL_TOPHAT_PER_DIAMETER = (1.2, 1.4, 1.6)
@@ -34,8 +39,10 @@ def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_m
     ``lipphys.model.mesh.MARKER_SITES``) seen from a range of yaw angles: for each, an affine map
     from the projected layout to the image and a one-to-one assignment (Hungarian) are
     alternated; the best fit wins. Extra candidates (shading, the mouth opening's edges) are
-    simply left unassigned. The nose is the strongest candidate that sits where a nose can be:
-    above the fitted mouth and within its width of the mouth's centre line.
+    simply left unassigned; with ``darkness``, a mark whose dot is not among the candidates
+    takes its place in the fitted layout (``_fit_layout``). The nose is the strongest
+    candidate that sits where a nose can be: above the fitted mouth and within its width of
+    the mouth's centre line.
 
     Parameters
     ----------
@@ -88,14 +95,16 @@ def _fit_layout(cand, model_marks, yaw_range_deg, darkness=None):
     the median of the dots assigned (capped at 1). A subject's marks lie some pixels off
     the model's layout, and a knot of shading at a mark's place in the layout (faint, or on
     a dark band that runs through it, ``ink_standout``) would otherwise take the place of
-    the mark's own dot beside it.
+    the mark's own dot beside it. A mark may then also go unassigned, at the cost of a dot
+    ``MISSING_SIGMA`` residuals away: it takes its place in the fitted layout, and the
+    misfit counts it that far off.
 
     Returns
     -------
     misfit : float
         RMS residual as a fraction of the fitted mouth width.
     lips : (16, 2) ndarray
-        The assigned candidates in mark order.
+        The assigned candidates in mark order (a mark not found: its place in the fit).
     """
     from scipy.optimize import linear_sum_assignment
 
@@ -109,23 +118,35 @@ def _fit_layout(cand, model_marks, yaw_range_deg, darkness=None):
         scale = np.ptp(top, axis=0) / np.maximum(np.ptp(layout, axis=0), 1e-9)
         A = np.diag(scale)
         b = top.mean(0) - layout.mean(0) @ A
-        rows = cols = None
+        rows = cols = sigma = None
+        found = len(cand)
         for _ in range(8):
             pred = layout @ A + b
-            cost = np.linalg.norm(pred[:, None] - cand[None], axis=2)
+            dist = np.linalg.norm(pred[:, None] - cand[None], axis=2)
+            cost = dist
             if darkness is not None and cols is not None:
-                sigma = max(np.sqrt((cost[rows, cols] ** 2).mean()), 1.0)
-                prior = np.clip(darkness / np.median(darkness[cols]), 1e-3, 1.0)
-                cost = 0.5 * (cost / sigma) ** 2 - np.log(prior)[None]
+                taken = cols < found
+                sigma = max(np.sqrt((dist[rows[taken], cols[taken]] ** 2).mean()), 1.0)
+                prior = np.clip(darkness / np.median(darkness[cols[taken]]), 1e-3, 1.0)
+                # One "not found" column per mark, at the cost of a dot MISSING_SIGMA away.
+                cost = np.hstack([0.5 * (dist / sigma) ** 2 - np.log(prior)[None],
+                                  np.full((len(pred), len(pred)), 0.5 * MISSING_SIGMA ** 2)])
             rows, cols = linear_sum_assignment(cost)
-            X = np.column_stack([layout[rows], np.ones(len(rows))])
-            sol, *_ = np.linalg.lstsq(X, cand[cols], rcond=None)
+            taken = cols < found
+            X = np.column_stack([layout[rows[taken]], np.ones(taken.sum())])
+            sol, *_ = np.linalg.lstsq(X, cand[cols[taken]], rcond=None)
             A, b = sol[:2], sol[2]
         pred = layout @ A + b
         width = np.ptp(pred[:, 0])
-        res = np.sqrt(((pred[rows] - cand[cols]) ** 2).sum(1).mean()) / max(width, 1e-9)
+        taken = cols < found
+        # A mark not found counts as MISSING_SIGMA off, so that labellings stay comparable.
+        off = np.full(len(rows), (MISSING_SIGMA * (sigma or 0.0)) ** 2)
+        off[taken] = ((pred[rows[taken]] - cand[cols[taken]]) ** 2).sum(axis=1)
+        res = np.sqrt(off.mean()) / max(width, 1e-9)
         if res < best[0]:
-            best = (res, cand[cols[np.argsort(rows)]])
+            marks = pred.copy()  # rows are the marks in order
+            marks[rows[taken]] = cand[cols[taken]]
+            best = (res, marks)
     return best
 
 
