@@ -144,3 +144,24 @@ def test_a_dot_missing_from_the_candidates_costs_one_mark_not_a_chain(lip):
         weighed = layout.label_dots(cand, marks, darkness=np.full(len(cand), 60.0))
         np.testing.assert_allclose(weighed[others], dots[others])
         assert np.linalg.norm(weighed[p] - place[p]) < 5.0
+
+
+def test_candidates_of_no_layout_are_refused_by_the_fit_not_by_numpy(lip):
+    """Three of the sixteen dots among scattered spots of any darkness: the weighed fit may
+    find few marks; it says the dots do not match the layout (or find no nose), and never
+    fails inside the assignment."""
+    import warnings
+
+    marks = lip.nodes[lip.markers]
+    place = np.column_stack([marks[:, 0], -marks[:, 1]]) * 100 + [640, 360]
+    rng = np.random.default_rng(0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        for _ in range(12):
+            cand = np.vstack([place[rng.choice(16, 3, replace=False)],
+                              rng.uniform([200, 100], [1100, 700],
+                                          size=(int(rng.integers(14, 30)), 2))])
+            try:
+                layout.label_dots(cand, marks, darkness=rng.uniform(1, 80, len(cand)))
+            except ValueError as err:
+                assert "marker layout" in str(err) or "nose" in str(err), err

@@ -124,7 +124,8 @@ def _fit_layout(cand, model_marks, yaw_range_deg, darkness=None):
             pred = layout @ A + b
             dist = np.linalg.norm(pred[:, None] - cand[None], axis=2)
             cost = dist
-            if darkness is not None and cols is not None:
+            # (With fewer than three marks found the fit falls back to distance alone.)
+            if darkness is not None and cols is not None and (cols < found).sum() >= 3:
                 taken = cols < found
                 sigma = max(np.sqrt((dist[rows[taken], cols[taken]] ** 2).mean()), 1.0)
                 prior = np.clip(darkness / np.median(darkness[cols[taken]]), 1e-3, 1.0)
@@ -133,6 +134,8 @@ def _fit_layout(cand, model_marks, yaw_range_deg, darkness=None):
                                   np.full((len(pred), len(pred)), 0.5 * MISSING_SIGMA ** 2)])
             rows, cols = linear_sum_assignment(cost)
             taken = cols < found
+            if taken.sum() < 3:  # no affine map from fewer: keep the last
+                continue
             X = np.column_stack([layout[rows[taken]], np.ones(taken.sum())])
             sol, *_ = np.linalg.lstsq(X, cand[cols[taken]], rcond=None)
             A, b = sol[:2], sol[2]
