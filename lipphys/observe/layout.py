@@ -72,11 +72,16 @@ def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_m
     misfit = np.inf
     for k in range(min(len(dots), N_POINTS + 3)):
         nose = dots[k]
-        misfit, lips = _fit_layout(np.delete(dots, k, axis=0), model_marks, yaw_range_deg,
-                                   None if darkness is None else np.delete(darkness, k))
+        rest = np.delete(dots, k, axis=0)
+        dark = None if darkness is None else np.delete(darkness, k)
+        # Every lip mark must take a dot while the nose is chosen: a lip mark free to go
+        # unfound would let its own dot pass for the nose.
+        misfit, lips = _fit_layout(rest, model_marks, yaw_range_deg, dark, allow_missing=False)
         width = np.ptp(lips[:, 0])
         if misfit <= max_residual and nose[1] < lips[:, 1].min() and \
                 abs(nose[0] - lips[:, 0].mean()) < width:
+            if dark is not None:
+                misfit, lips = _fit_layout(rest, model_marks, yaw_range_deg, dark)
             marks = np.concatenate([lips, nose[None]])
             return (marks, misfit) if return_misfit else marks
     if misfit > max_residual:
@@ -85,7 +90,7 @@ def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_m
     raise ValueError("no ink dot above the mouth where the nose mark should be")
 
 
-def _fit_layout(cand, model_marks, yaw_range_deg, darkness=None):
+def _fit_layout(cand, model_marks, yaw_range_deg, darkness=None, allow_missing=True):
     """Best affine + one-to-one fit of the lip-mark layout to candidate dots over yaw.
 
     The first assignment is by distance from the layout's place. With ``darkness`` (K,),
@@ -95,9 +100,9 @@ def _fit_layout(cand, model_marks, yaw_range_deg, darkness=None):
     the median of the dots assigned (capped at 1). A subject's marks lie some pixels off
     the model's layout, and a knot of shading at a mark's place in the layout (faint, or on
     a dark band that runs through it, ``ink_standout``) would otherwise take the place of
-    the mark's own dot beside it. A mark may then also go unassigned, at the cost of a dot
-    ``MISSING_SIGMA`` residuals away: it takes its place in the fitted layout, and the
-    misfit counts it that far off.
+    the mark's own dot beside it. A mark may then also go unassigned (``allow_missing``),
+    at the cost of a dot ``MISSING_SIGMA`` residuals away: it takes its place in the fitted
+    layout, and the misfit counts it that far off.
 
     Returns
     -------
@@ -129,9 +134,10 @@ def _fit_layout(cand, model_marks, yaw_range_deg, darkness=None):
                 taken = cols < found
                 sigma = max(np.sqrt((dist[rows[taken], cols[taken]] ** 2).mean()), 1.0)
                 prior = np.clip(darkness / np.median(darkness[cols[taken]]), 1e-3, 1.0)
-                # One "not found" column per mark, at the cost of a dot MISSING_SIGMA away.
-                cost = np.hstack([0.5 * (dist / sigma) ** 2 - np.log(prior)[None],
-                                  np.full((len(pred), len(pred)), 0.5 * MISSING_SIGMA ** 2)])
+                cost = 0.5 * (dist / sigma) ** 2 - np.log(prior)[None]
+                if allow_missing:  # a "not found" column per mark: a dot MISSING_SIGMA away
+                    cost = np.hstack([cost, np.full((len(pred), len(pred)),
+                                                    0.5 * MISSING_SIGMA ** 2)])
             rows, cols = linear_sum_assignment(cost)
             taken = cols < found
             if taken.sum() < 3:  # no affine map from fewer: keep the last
