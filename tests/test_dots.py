@@ -122,3 +122,69 @@ def test_a_knot_on_a_dark_band_stands_out_less_than_a_dot_as_dark():
     standout = ink_standout(ink, points, 9.0)
     assert standout[0] > 0.8 * dark[0] and standout[1] < 0.1 * dark[1]
     assert ink_standout(ink, np.zeros((0, 2)), 9.0).shape == (0,)
+
+
+def _inked(centre, light, size=(80, 100), radius=3.5, ink=0.35):
+    """A view of skin of albedo 1 with an ink disc of albedo ``ink``, under the light
+    ``light(xx, yy)`` (the light multiplies both), blurred as the footage is."""
+    import cv2
+
+    yy, xx = np.mgrid[0:size[0], 0:size[1]].astype(float)
+    inside = np.zeros(size)
+    for dy in np.linspace(-0.375, 0.375, 4):  # anti-aliased by supersampling
+        for dx in np.linspace(-0.375, 0.375, 4):
+            inside += np.hypot(xx + dx - centre[0], yy + dy - centre[1]) < radius
+    albedo = 1.0 - (1.0 - ink) * inside / 16
+    return cv2.GaussianBlur((light(xx, yy) * albedo).astype(np.float32), (0, 0), 0.7)
+
+
+def test_the_ratio_top_hat_weighs_a_dot_in_shade_as_one_in_light():
+    """The light multiplies skin and ink alike: the same dot under three times the light is
+    three times as dark in grey levels (``ink_map``) and as dark as a ratio
+    (``ink_ratio_map``); light alone is no feature."""
+    centre = (50.3, 40.6)
+    peak = {}
+    for light in (50.0, 150.0):
+        img = _inked(centre, lambda xx, yy, light=light: np.full_like(xx, light))
+        peak[light] = [m(img, 9)[40, 50] for m in (dots.ink_map, dots.ink_ratio_map)]
+    assert peak[150.0][0] / peak[50.0][0] == pytest.approx(3.0, rel=0.05)
+    floor = dots.RATIO_FLOOR_GREY  # the ratio is of grey levels above it
+    for light in (50.0, 150.0):
+        assert peak[light][1] == pytest.approx(
+            np.log((light + floor) / (0.35 * light + floor)), rel=0.1)  # less the blur
+    assert peak[150.0][1] / peak[50.0][1] < 1.25
+    ramp = _inked(centre, lambda xx, yy: 60.0 + 0.5 * xx, ink=1.0)
+    assert np.abs(dots.ink_ratio_map(ramp, 9)[10:-10, 10:-10]).max() < 1e-3
+
+
+def test_centre_dots_are_not_pulled_by_a_dark_band_or_shadow_beside_the_dot():
+    """A dot half a pixel from a dark band (the mouth line beside an upper-lip mark) or a
+    shadow's edge (under the lower lip): the wide mean shift that reaches the dot from a
+    label a pixel or two off is pulled towards the band or away from the shadow; the narrow
+    one on the ratio top-hat (``centre_dots``) centres it."""
+    centre = np.array([50.4, 40.3])
+    below = centre[1] + 3.5 + 0.5  # the dot's rim, and half a pixel
+    worlds = {"band": lambda xx, yy: np.where(np.abs(yy - below - 1) < 1.0, 40.0, 110.0),
+              "shadow": lambda xx, yy: np.where(yy > below, 50.0, 110.0)}
+    for name, light in worlds.items():
+        img = _inked(centre, light)
+        ink, ratio = dots.ink_map(img, 11), dots.ink_ratio_map(img, 7)
+        # (From a label on the band's side the reach runs past the centre, and the narrow
+        # shift stops nearer the band, as off as the wide one: not tested.)
+        for offset in ([1.0, -1.0], [-1.5, 0.0], [0.0, 0.0]):
+            start = centre[None] + [offset]
+            wide = dots.refine_centres(ink, start, 0.6 * 7)[0]
+            got = dots.centre_dots(ink, ratio, start, 7.0)[0]
+            assert abs(wide[1] - centre[1]) > 0.15, (name, wide - centre)
+            assert np.linalg.norm(got - centre) < 0.12, (name, got - centre)
+
+
+def test_a_mean_shift_stops_at_its_tolerance_or_its_steps():
+    img = _inked((50.3, 40.6), lambda xx, yy: np.full_like(xx, 100.0))
+    ink = dots.ink_map(img, 11)
+    start = np.array([[52.5, 41.5]])
+    converged = dots.refine_centres(ink, start, 4.2, 50, 1e-6)
+    np.testing.assert_allclose(converged[0], (50.3, 40.6), atol=0.05)
+    one = dots.refine_centres(ink, start, 4.2, iterations=1)
+    assert 0.2 < np.linalg.norm(one - start) < np.linalg.norm(converged - start)
+    assert np.linalg.norm(dots.refine_centres(ink, start, 4.2, 50, 0.5) - converged) > 1e-3

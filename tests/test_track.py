@@ -220,3 +220,80 @@ def test_the_views_tracked_in_two_workers_are_those_tracked_in_one(config, lip):
         np.testing.assert_array_equal(one[key], two[key])
     err = np.linalg.norm(one["uv"] - true, axis=-1)
     assert np.isfinite(err).all() and err.max() < 0.5, np.round(err.max(axis=(0, 1)), 2)
+
+
+def test_tracks_are_the_dots_centres_although_their_looks_are_cut_off_centre(config, lip):
+    """A dark line beside a mark (the mouth line, half a pixel under its dot's rim) pulls
+    the centre of the top-hat that the tracker measures on off the dot; the first frame
+    centres the dot (``first_frame_marks``' ``start``), cuts its looks where the tracker
+    will find them (``template_at``), and the track is shifted by the difference: on the dot
+    in every frame."""
+    import cv2
+
+    marks = lip.nodes[lip.markers]
+    frames, true = _two_view_clip(marks)
+    q, W = 12, frames.shape[2]
+    for t in range(len(frames)):
+        for v in range(2):
+            u, y = true[t, q, v]
+            u = u if v == 0 else W - 1 - u
+            bar = [(int(round((u + du) * 16)), int(round((y + 5.0) * 16))) for du in (-9, 9)]
+            cv2.line(frames[t], *bar, 60, 2, cv2.LINE_AA, shift=4)  # sub-pixel, as it moves
+    cfg = config["observe"]["track"]
+    views = [track.ViewImages(frames, 640, v)[0] for v in range(2)]
+    start, _, template_at = track.first_frame_marks(views, 640, cfg, marks)
+    out = track.track_footage(frames, 640, cfg, marks)
+    np.testing.assert_array_equal(out["uv"][0], start.transpose(1, 0, 2))
+    assert (template_at[:, q, 1] - true[0, q, :, 1] > 0.3).all()  # pulled down
+    err = np.linalg.norm(out["uv"][:, q] - true[:, q], axis=-1)
+    unshifted = np.linalg.norm(out["uv"][:, q] - (start - template_at)[:, q] - true[:, q],
+                               axis=-1)
+    # On the dot in every frame (a neighbour's dot is pixels away), and nearer it than the
+    # looks' own centre by half at least.
+    assert np.isfinite(err).all() and err.max() < 0.4, np.round(err, 2)
+    assert err.mean() < 0.5 * unshifted.mean(), (err.mean(), unshifted.mean())
+    others = np.delete(np.arange(len(marks) + 1), q)
+    assert np.linalg.norm(out["uv"][:, others] - true[:, others], axis=-1).max() < 0.5
+
+
+def test_measurements_centred_on_the_ratio_look_lie_nearer_the_rendered_dots(pipeline, config,
+                                                                             lip):
+    """On the configured footage, each view tracked with every measurement centred on the
+    dot's look in the ratio top-hat (``track_view(centres=...)``, as ``track_footage`` does)
+    lies nearer the true marks than tracked on the top-hat's look alone, and the gain is in
+    the marks' bias over the clip (the looks are cut at the dots' centres; the wider
+    top-hat's look holds more of the dot's surroundings, which change as the lips move)."""
+    from lipphys.core.io import load_json
+    from lipphys.core.video import read_video
+    from lipphys.evaluate.truth import true_track_pixels
+    from lipphys.observe.layout import motion_neighbours
+    from lipphys.observe.status import GOOD
+
+    results = pipeline / "results"
+    frames = read_video(results / "synth" / "footage.avi")
+    truth = dict(np.load(results / "synth" / "truth.npz"))
+    true = true_track_pixels(truth, load_json(results / "synth" / "scene.json"))
+    cfg, split, marks = config["observe"]["track"], config["observe"]["split_column"], \
+        lip.nodes[lip.markers]
+    cams = load_json(results / "observe" / "cameras.json")
+    views = [track.ViewImages(frames, split, v)[0] for v in range(2)]
+    start, sizes, template_at = track.first_frame_marks(views, split, cfg, marks, cams,
+                                                        config["observe"]["triangulate"]
+                                                        ["max_gap_mm"])
+    rms, bias = {}, {}
+    for how in ("centred", "plain"):
+        errs = []
+        for v in range(2):
+            uv, _, status = track.track_view(
+                track.ViewImages(frames, split, v), template_at[v], cfg,
+                dot_size_px=int(sizes[v]), centres=start[v] if how == "centred" else None,
+                neighbours=motion_neighbours(marks), checked=np.arange(len(marks) + 1)
+                < len(marks))
+            e = uv + (start[v] - template_at[v])[None] - true[:, :, v]
+            good = np.isin(status, GOOD) & ~truth["occluded"][:, :, v]
+            errs.append(np.where(good[..., None], e, np.nan))
+        e = np.stack(errs)
+        rms[how] = np.sqrt(np.nanmean(np.sum(e ** 2, -1)))
+        bias[how] = np.sqrt(np.nanmean(np.sum(np.nanmean(e, axis=1) ** 2, -1)))
+    assert rms["centred"] < rms["plain"], rms
+    assert bias["centred"] < 0.9 * bias["plain"], bias

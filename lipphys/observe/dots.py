@@ -13,8 +13,23 @@ TOPHAT_PER_DIAMETER = 1.6
 FIRST_TOPHAT_PX = 15
 #: Samples on the ring around a peak (its prominence, a line through it).
 RING_SAMPLES = 16
-#: Radius of the mean shift that centres a first-frame dot, in dot diameters.
-CENTRE_RADIUS_PER_DIAMETER = 0.6
+#: Radius of the mean shift that brings a first-frame label onto its dot, in dot diameters
+#: (``centre_dots``), and its steps: enough to move a label from a blob's edge onto the dot;
+#: run to convergence it creeps on towards a dark line or shadow within reach.
+REACH_RADIUS_PER_DIAMETER = 0.6
+REACH_STEPS = 3
+#: Radius of the mean shift that then centres it, in dot diameters: the dot's own core, so
+#: that a dark line or shadow beside it (the mouth line, the lower lip's shadow) barely
+#: enters the window.
+CENTRE_RADIUS_PER_DIAMETER = 0.5
+#: Top-hat disc of that centring, in dot diameters (``ink_ratio_map``): just the dot; a wider
+#: disc lets the dark surroundings within reach count as ink.
+CENTRE_TOPHAT_PER_DIAMETER = 1.0
+#: The centring stops once a step moves less than this (px).
+CENTRE_TOL_PX = 0.01
+#: Grey level added before the logarithm of ``ink_ratio_map``: a few levels of sensor noise,
+#: so that the black of the open mouth does not blow the noise up.
+RATIO_FLOOR_GREY = 8.0
 
 
 def ink_map(img, size_px=FIRST_TOPHAT_PX):
@@ -22,6 +37,28 @@ def ink_map(img, size_px=FIRST_TOPHAT_PX):
     for features smaller than a ``size_px`` disc (ink dots), (H, W) float32."""
     disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (size_px, size_px))
     return cv2.morphologyEx(cv2.GaussianBlur(img, (0, 0), 0.7), cv2.MORPH_BLACKHAT, disc)
+
+
+def disc_px(per_diameter, diameter_px):
+    """An odd disc size (px) of ``per_diameter`` dot diameters, for a top-hat."""
+    return int(round(per_diameter * diameter_px)) | 1
+
+
+def ink_ratio_map(img, size_px):
+    """Black top-hat of the logarithm of a view image: by what ratio each pixel is darker
+    than its surroundings, for features smaller than a ``size_px`` disc, (H, W) float32
+    (nepers). Ink multiplies the skin's albedo and the light multiplies both, so a dot is as
+    dark as a ratio in the lip's shade as in its light, where its darkness in grey levels
+    (``ink_map``) scales with the light. For centring dots (``centre_dots``), not for
+    finding them: the detection thresholds are grey levels.
+
+    Parameters
+    ----------
+    img : (H, W) float32 ndarray
+    size_px : int
+    """
+    log_img = np.log(np.maximum(img, 0.0).astype(np.float32) + np.float32(RATIO_FLOOR_GREY))
+    return ink_map(log_img, size_px)
 
 
 def ink_at(ink, points):
@@ -40,7 +77,7 @@ def ink_at(ink, points):
     return cv2.GaussianBlur(ink, (0, 0), 1.0)[iv, iu]
 
 
-def ink_standout(ink, points, ring_px):
+def ink_standout(ink, points, ring_px, line_ratio=None):
     """How far each point's ink stands out from every dark line through it: its darkness
     (``ink_at``) times one less the line ratio (``line_through``), (K,) ndarray, >= 0. An ink
     dot keeps nearly all its darkness; a knot on a band of shading as dark (the rim of a
@@ -52,11 +89,15 @@ def ink_standout(ink, points, ring_px):
     points : (K, 2) ndarray
     ring_px : float
         As ``line_through``: about a dot's diameter.
+    line_ratio : (K,) ndarray, optional
+        ``line_through(ink, points, ring_px)`` where the caller has it already.
     """
     points = np.asarray(points, float).reshape(-1, 2)
     if not len(points):
         return np.zeros(0)
-    return ink_at(ink, points) * np.clip(1.0 - line_through(ink, points, ring_px), 0.0, 1.0)
+    if line_ratio is None:
+        line_ratio = line_through(ink, points, ring_px)
+    return ink_at(ink, points) * np.clip(1.0 - line_ratio, 0.0, 1.0)
 
 
 def find_dots(img, n_dots=None, min_area=6, max_area=400, contrast=25.0,
@@ -104,7 +145,7 @@ def find_dots(img, n_dots=None, min_area=6, max_area=400, contrast=25.0,
     return np.column_stack([centres, found[:, 3]]) if return_area else centres
 
 
-def refine_centres(ink, points, radius, iterations=6):
+def refine_centres(ink, points, radius, iterations=6, tol_px=0.0):
     """Move each point to the ink-weighted centroid of the disc of ``radius`` around it,
     repeatedly (a mean shift): the centre of a dot, less pulled by dark surroundings than the
     centroid of a thresholded region.
@@ -115,6 +156,10 @@ def refine_centres(ink, points, radius, iterations=6):
         Top-hat image (``ink_map``).
     points : (P, 2) ndarray
     radius : float
+    iterations : int
+        At most this many steps.
+    tol_px : float
+        A point stops once its step is shorter than this.
 
     Returns
     -------
@@ -132,9 +177,38 @@ def refine_centres(ink, points, radius, iterations=6):
             w = np.clip(ink[ys, xs], 0, None) * (np.hypot(xx - p[0], yy - p[1]) <= radius)
             if w.sum() <= 0:
                 break
-            p = np.array([(w * xx).sum() / w.sum(), (w * yy).sum() / w.sum()])
+            step = np.array([(w * xx).sum() / w.sum(), (w * yy).sum() / w.sum()]) - p
+            p = p + step
+            if np.hypot(*step) < tol_px:
+                break
         out[k] = p
     return out
+
+
+def centre_dots(ink, ratio, points, diameter_px):
+    """Centre first-frame labels on their dots: a wide mean shift on the top-hat
+    (``ink_map``) brings each onto its dot, a narrow one on the ratio top-hat
+    (``ink_ratio_map``, a disc of ``CENTRE_TOPHAT_PER_DIAMETER``) centres it there. The
+    wide one alone is pulled towards dark surroundings within its reach (the mouth line
+    beside a dot on real-sized lips, the shadow under the lower lip); the narrow one alone
+    can stop on a dot's rim.
+
+    Parameters
+    ----------
+    ink : (H, W) ndarray
+        ``ink_map`` of the view, with a disc of about 1.6 diameters.
+    ratio : (H, W) ndarray
+        ``ink_ratio_map`` of the view.
+    points : (P, 2) ndarray
+    diameter_px : float
+
+    Returns
+    -------
+    (P, 2) ndarray
+    """
+    near = refine_centres(ink, points, REACH_RADIUS_PER_DIAMETER * diameter_px, REACH_STEPS)
+    return refine_centres(ratio, near, CENTRE_RADIUS_PER_DIAMETER * diameter_px,
+                          iterations=30, tol_px=CENTRE_TOL_PX)
 
 
 def dot_peaks(img, size_px, contrast, ring_px):

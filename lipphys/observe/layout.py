@@ -11,6 +11,7 @@ from lipphys.core.marks import CORNER_TOL, N_LIP_MARKS, N_POINTS, lip_groups
 from lipphys.observe.dots import (
     FIRST_TOPHAT_PX,
     TOPHAT_PER_DIAMETER,
+    disc_px,
     find_dots,
     ink_map,
     ink_standout,
@@ -229,10 +230,11 @@ def first_frame_tries(img, model_marks, contrast, edge, max_line_ratio=1.0,
                     & (cand[:, 1] > b) & (cand[:, 1] < H - 1 - b)]
         ink = ink_map(img, size)
         ring = size / TOPHAT_PER_DIAMETER
-        if max_line_ratio < 1.0 and len(cand):
-            cand = cand[line_through(ink, cand[:, :2], ring) < max_line_ratio]
+        on_line = line_through(ink, cand[:, :2], ring)
+        if max_line_ratio < 1.0:
+            cand, on_line = cand[on_line < max_line_ratio], on_line[on_line < max_line_ratio]
         start, misfit = label_dots(cand[:, :2], model_marks, return_misfit=True,
-                                   darkness=ink_standout(ink, cand[:, :2], ring))
+                                   darkness=ink_standout(ink, cand[:, :2], ring, on_line))
         rows = [int(np.argmin(np.linalg.norm(cand[:, :2] - p, axis=1))) for p in start]
         return misfit, start, 2 * np.sqrt(np.median(cand[rows, 2]) / np.pi)
 
@@ -243,7 +245,7 @@ def first_frame_tries(img, model_marks, contrast, edge, max_line_ratio=1.0,
     except ValueError:
         first = attempt(first_size_px, peaks=True)
     diameter = first[2]
-    sizes = sorted({int(round(f * diameter)) | 1 for f in LABEL_TOPHAT_PER_DIAMETER})
+    sizes = sorted({disc_px(f, diameter) for f in LABEL_TOPHAT_PER_DIAMETER})
     tries = []
     # Both kinds of candidate at every size: a dot merged with the mouth's dark corner is no
     # compact blob, but it is a prominent peak.

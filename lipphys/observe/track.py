@@ -29,11 +29,15 @@ from lipphys.core.video import split_view
 from lipphys.observe.agree import check_layout_fit, most_agreeing
 from lipphys.observe.corrections import apply_corrections
 from lipphys.observe.dots import (
-    CENTRE_RADIUS_PER_DIAMETER,
+    CENTRE_TOPHAT_PER_DIAMETER,
     FIRST_TOPHAT_PX,
+    REACH_RADIUS_PER_DIAMETER,
     TOPHAT_PER_DIAMETER,
+    centre_dots,
+    disc_px,
     ink_map,
     ink_peaks,
+    ink_ratio_map,
     line_through,
     refine_centres,
     subpixel_peak,
@@ -55,6 +59,9 @@ LK_CRITERIA = (cv2.TERM_CRITERIA_EPS | cv2.TERM_CRITERIA_COUNT, 30, 0.01)
 #: Margin (px) around the predicted marks in which a frame's ink dots are looked for: room
 #: for a mark's search window and for the motion the prediction missed.
 DOT_SEARCH_PAD_PX = 40
+#: Half-size (px) of the search that centres a measurement on its dot's ratio look: the
+#: top-hat's look lies within a pixel or so of it.
+CENTRE_WINDOW_PX = 2
 
 
 def cut_template(img, uv, radius):
@@ -188,6 +195,11 @@ class ViewTracks:
         The marks each mark moves with.
     checked : (P,) bool ndarray
         Marks whose place among their neighbours is checked every frame.
+    centre_templates : list of (2r+1, 2r+1) float32 ndarray or None
+        Each mark's first-frame look in the ratio top-hat (``ink_ratio_map``), cut at its
+        dot's centre, on which every measurement is centred; None: not centred.
+    to_centre : (P, 2) ndarray or None
+        From where the looks are cut (the track's coordinates) to the dot's centre.
     """
 
     uv: np.ndarray
@@ -201,11 +213,15 @@ class ViewTracks:
     seen_at: np.ndarray
     neighbours: list
     checked: np.ndarray
+    centre_templates: list | None = None
+    to_centre: np.ndarray | None = None
 
     @classmethod
     def start(cls, n_frames, first_image, first_ink, start, radius, neighbours=None,
-              checked=None):
-        """The state after the first frame, where every mark is at ``start``."""
+              checked=None, first_ratio=None, centres=None):
+        """The state after the first frame, where every mark is at ``start``; with
+        ``first_ratio`` (the first frame's ``ink_ratio_map``) and the dots' ``centres``, its
+        measurements are centred on the dots (``centre_templates``)."""
         P = len(start)
         uv = np.full((n_frames, P, 2), np.nan)
         score = np.full((n_frames, P), np.nan)
@@ -220,7 +236,10 @@ class ViewTracks:
                    recent=[None] * P, last=np.array(start, dtype=float),
                    lost=np.zeros(P, dtype=bool), seen_at=np.zeros(P, dtype=int),
                    neighbours=neighbours,
-                   checked=np.ones(P, bool) if checked is None else np.asarray(checked, bool))
+                   checked=np.ones(P, bool) if checked is None else np.asarray(checked, bool),
+                   centre_templates=None if first_ratio is None else
+                   [cut_template(first_ratio, p, radius) for p in centres],
+                   to_centre=None if first_ratio is None else np.asarray(centres) - start)
 
     def reject(self, t, q, pred, seen_before):
         """Take back frame ``t``'s match of mark ``q``: lost since its previous sighting."""
@@ -259,6 +278,14 @@ def predict_motion(prev8, cur8, last, cfg):
     return pred
 
 
+def search_box(pred):
+    """The image region (rows, columns) within ``DOT_SEARCH_PAD_PX`` of the predicted marks
+    ``(P, 2)``, where a frame's dots are looked for."""
+    lo = np.floor(np.nanmin(pred, axis=0) - DOT_SEARCH_PAD_PX).astype(int).clip(0)
+    hi = np.ceil(np.nanmax(pred, axis=0) + DOT_SEARCH_PAD_PX).astype(int)
+    return np.s_[lo[1]:hi[1], lo[0]:hi[0]]
+
+
 def frame_dots(image, pred, dot_size_px, contrast, max_line_ratio=1.0):
     """Ink dots found independently in this frame, near the predicted marks.
 
@@ -274,13 +301,11 @@ def frame_dots(image, pred, dot_size_px, contrast, max_line_ratio=1.0):
     ink : (H, W) float32 ndarray
         The top-hat image (``ink_map``) near the predicted marks, 0 elsewhere.
     """
-    lo = np.floor(np.nanmin(pred, axis=0) - DOT_SEARCH_PAD_PX).astype(int).clip(0)
-    hi = np.ceil(np.nanmax(pred, axis=0) + DOT_SEARCH_PAD_PX).astype(int)
-    box = np.s_[lo[1]:hi[1], lo[0]:hi[0]]
+    box = search_box(pred)
     ink = np.zeros_like(image)
     ink[box] = ink_map(image[box], dot_size_px)
     ring = dot_size_px / TOPHAT_PER_DIAMETER
-    dots = ink_peaks(ink[box], contrast, ring) + lo
+    dots = ink_peaks(ink[box], contrast, ring) + [box[1].start, box[0].start]
     if max_line_ratio >= 1.0:  # the check is off
         return dots, ink
     return dots[line_through(ink, dots, ring) < max_line_ratio], ink
@@ -360,7 +385,7 @@ def neighbours_dot(state, layout, dots, factor=2.0):
     return out
 
 
-def associate(state, t, image, ink, pred, dots, cfg):
+def associate(state, t, image, ink, pred, dots, cfg, ratio=None):
     """Give this frame's ink dots to the marks, one dot to at most one mark, and record the
     measurements in ``state``.
 
@@ -370,7 +395,11 @@ def associate(state, t, image, ink, pred, dots, cfg):
     another lost mark's by the layout (``neighbours_dot``). The dot must match
     the mark's grey look (``match_at_dot``) and its look in the top-hat (``refine_on_ink``:
     a dot of the mark's shape, not the dark edge of a lip that the grey look's context also
-    fits). The dots are then assigned jointly (Hungarian), at a cost that is the two looks' mismatch
+    fits). With ``ratio`` the position is then centred on the dot by the mark's look in the
+    ratio top-hat (``state.centre_templates``, cut at the dot's centre): the top-hat's look,
+    a wider disc's, holds more of the dot's surroundings, which change as the lips move
+    (on the rendered footage its marks' bias over a clip is the larger). The dots are
+    then assigned jointly (Hungarian), at a cost that is the two looks' mismatch
     plus the distance from the guess as a fraction of the allowed radius: a mark whose
     prediction has drifted onto another mark's dot does not take it from the mark whose
     look fits it. A dot found again also yields to a lost mark that was no candidate for it
@@ -386,6 +415,9 @@ def associate(state, t, image, ink, pred, dots, cfg):
     pred : (P, 2) ndarray
     dots : (K, 2) ndarray
     cfg : dict
+    ratio : (H, W) float32 ndarray, optional
+        ``ink_ratio_map`` of ``image`` near the predicted marks; needs
+        ``state.centre_templates``.
     """
     from scipy.optimize import linear_sum_assignment
 
@@ -409,6 +441,9 @@ def associate(state, t, image, ink, pred, dots, cfg):
         if not np.isfinite(pos).all() or (state.lost[p] and s < cfg["recent_min_score"]):
             continue
         pos, s_ink = refine_on_ink(ink, state.ink_templates[p], pos, window)
+        if s_ink >= cfg["min_score"] and ratio is not None:
+            pos = refine_on_ink(ratio, state.centre_templates[p], pos + state.to_centre[p],
+                                CENTRE_WINDOW_PX)[0] - state.to_centre[p]
         if s_ink >= cfg["min_score"]:
             cost[p, k] = (1.0 - s) + (1.0 - s_ink) + dist[p, k] / radius[p]
             where[p, k] = pos
@@ -534,7 +569,7 @@ def confirmed(uv, status):
 
 
 def track_view(images, start, cfg, progress=None, dot_size_px=FIRST_TOPHAT_PX, neighbours=None,
-               checked=None):
+               checked=None, centres=None):
     """Track the marks of one view through a clip.
 
     The motion prediction for each frame is pyramidal Lucas-Kanade optical flow of the lip
@@ -567,6 +602,11 @@ def track_view(images, start, cfg, progress=None, dot_size_px=FIRST_TOPHAT_PX, n
     checked : (P,) bool ndarray, optional
         Marks whose place among their neighbours is checked every frame (no farther than
         ``max_layout_px`` from where the neighbours' affine motion puts them). Default: all.
+    centres : (P, 2) ndarray, optional
+        The dots' centres in the first frame, when ``start`` is where their looks are cut
+        (``first_frame_marks``' ``start`` and ``template_at``): every measurement is then
+        centred on the dot (``associate``), in ``start``'s coordinates (the tracks are
+        shifted by ``centres - start`` afterwards, in ``track_footage``).
 
     Returns
     -------
@@ -575,8 +615,11 @@ def track_view(images, start, cfg, progress=None, dot_size_px=FIRST_TOPHAT_PX, n
     score : (T, P) ndarray
     status : (T, P) int ndarray
     """
+    centring_px = disc_px(CENTRE_TOPHAT_PER_DIAMETER, dot_size_px / TOPHAT_PER_DIAMETER)
     state = ViewTracks.start(len(images), images[0], ink_map(images[0], dot_size_px), start,
-                             int(cfg["template_radius"]), neighbours, checked)
+                             int(cfg["template_radius"]), neighbours, checked,
+                             None if centres is None else ink_ratio_map(images[0], centring_px),
+                             centres)
     prev8 = np.clip(images[0], 0, 255).astype(np.uint8)
     for t in range(1, len(images)):
         if progress is not None:
@@ -585,9 +628,13 @@ def track_view(images, start, cfg, progress=None, dot_size_px=FIRST_TOPHAT_PX, n
         pred = predict_motion(prev8, cur8, state.last, cfg)
         dots, ink = frame_dots(images[t], pred, dot_size_px, cfg["dot_contrast"],
                                cfg["max_line_ratio"])
+        ratio = None
+        if centres is not None:
+            ratio, box = np.zeros_like(ink), search_box(pred)
+            ratio[box] = ink_ratio_map(images[t][box], centring_px)
         predict_lost(state, t, pred)
         seen_before = state.seen_at.copy()
-        associate(state, t, images[t], ink, pred, dots, cfg)
+        associate(state, t, images[t], ink, pred, dots, cfg, ratio)
         resolve_duplicates(state, t, pred, seen_before, cfg)
         reject_strays(state, t, pred, seen_before, cfg)
         reject_sudden_steps(state, t, pred, seen_before, cfg)
@@ -629,7 +676,7 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
     """The 17 marks in the first frame of both views, and each view's dot size.
 
     Each view is labelled several ways from the model's marker layout
-    (``first_frame_tries``), each centred on its dots (``refine_centres``). Alone, a view
+    (``first_frame_tries``), each centred on its dots (``centre_dots``). Alone, a view
     keeps its best fit of the layout. With the rig's cameras the two views choose together
     (``most_agreeing``): marks whose two views disagree are relabelled from the first
     frame's dots (``agree_labels``: the rays through a mark's two dots must meet within
@@ -654,8 +701,14 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
     Returns
     -------
     start : (2, 17, 2) ndarray
+        The marks' dot centres (``centre_dots``).
     size : (2,) int ndarray
         Each view's top-hat disc (px) for its dots.
+    template_at : (2, 17, 2) ndarray
+        Where each mark's looks are cut and its track starts: the centre of its dot in the
+        top-hat (``ink_map``) that the tracker measures every frame on, which a dark line or
+        shadow beside the dot pulls off ``start``; the tracks are shifted by
+        ``start - template_at`` once tracked.
 
     Raises
     ------
@@ -664,7 +717,7 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
         their labels fit no layout of the marks.
     """
     W = views[0].shape[1]
-    tries, sizes = [], []
+    tries, maps = [], []
     for v, img in enumerate(views):
         edge = split if v == 0 else W - 1 - split
         try:
@@ -673,21 +726,21 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
         except ValueError as err:
             raise ValueError(f"first frame, {VIEWS[v]} view: {err}; the marks must all be "
                              f"visible in frame 0") from err
-        inks, view_tries, view_sizes = {}, [], []
+        inks, view_tries, view_maps = {}, [], []
         for misfit, labels, diameter in found[:1] if cameras is None else found:
-            size = int(round(TOPHAT_PER_DIAMETER * diameter)) | 1
-            if size not in inks:
-                inks[size] = ink_map(img, size)
-            radius = CENTRE_RADIUS_PER_DIAMETER * diameter
-            labels = refine_centres(inks[size], labels, radius)
+            size = disc_px(TOPHAT_PER_DIAMETER, diameter)
+            centring = disc_px(CENTRE_TOPHAT_PER_DIAMETER, diameter)
+            if (size, centring) not in inks:
+                inks[size, centring] = ink_map(img, size), ink_ratio_map(img, centring)
+            labels = centre_dots(*inks[size, centring], labels, diameter)
             # The candidates to relabel from, centred as the labels are.
-            dots = None if cameras is None else refine_centres(
-                inks[size], frame_dots(img, labels, size, cfg["dot_contrast"],
-                                       cfg["first_line_ratio"])[0], radius)
+            dots = None if cameras is None else centre_dots(
+                *inks[size, centring], frame_dots(img, labels, size, cfg["dot_contrast"],
+                                                  cfg["first_line_ratio"])[0], diameter)
             view_tries.append((misfit, labels, diameter, dots))
-            view_sizes.append(size)
+            view_maps.append((size, inks[size, centring][0]))
         tries.append(view_tries)
-        sizes.append(view_sizes)
+        maps.append(view_maps)
     if cameras is None:
         pick, start = (0, 0), np.stack([tries[v][0][1] for v in range(2)])
     else:
@@ -701,9 +754,13 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
         if disagree.any():
             log.warning("first frame: the two views still disagree on marks %s",
                         np.flatnonzero(disagree).tolist())
+    template_at = np.empty_like(start)
     for v in range(2):
-        log.info("%s view: ink dots about %.1f px across", VIEWS[v], tries[v][pick[v]][2])
-    return start, np.array([sizes[v][pick[v]] for v in range(2)])
+        diameter = tries[v][pick[v]][2]
+        log.info("%s view: ink dots about %.1f px across", VIEWS[v], diameter)
+        template_at[v] = refine_centres(maps[v][pick[v]][1], start[v],
+                                        REACH_RADIUS_PER_DIAMETER * diameter)
+    return start, np.array([maps[v][pick[v]][0] for v in range(2)]), template_at
 
 
 #: What the worker processes of ``track_footage`` track, set before they fork (the frames
@@ -744,9 +801,10 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
         ``uv (T, 17, 2, 2)``, ``score (T, 17, 2)``, ``status (T, 17, 2)``.
     """
     global _job
-    start, sizes = first_frame_marks([ViewImages(frames, split, v)[0] for v in range(2)],
-                                     split, cfg, model_marks, cameras, max_gap_mm)
-    _job = (frames, split, cfg, model_marks, start, sizes, progress)
+    start, sizes, template_at = first_frame_marks(
+        [ViewImages(frames, split, v)[0] for v in range(2)], split, cfg, model_marks, cameras,
+        max_gap_mm)
+    _job = (frames, split, cfg, model_marks, start, template_at, sizes, progress)
     try:
         if workers > 1:
             with worker_pool(2) as pool:
@@ -756,6 +814,8 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
     finally:
         _job = None
     uv, score, status = (np.stack(a, axis=2) for a in zip(*views, strict=True))
+    # The tracks are in the coordinates of the looks, cut around ``template_at``.
+    uv += (start - template_at).transpose(1, 0, 2)[None]
     apply_corrections(uv, status, corrections)
     return {"uv": uv, "score": score, "status": status,
             "views": np.array(VIEWS), "split": np.int64(split)}
@@ -763,8 +823,9 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
 
 def _track_one_view(v):
     """``track_view`` of view ``v`` of the clip in ``_job``."""
-    frames, split, cfg, model_marks, start, sizes, progress = _job
-    return track_view(ViewImages(frames, split, v), start[v], cfg, dot_size_px=int(sizes[v]),
+    frames, split, cfg, model_marks, centres, template_at, sizes, progress = _job
+    return track_view(ViewImages(frames, split, v), template_at[v], cfg,
+                      dot_size_px=int(sizes[v]), centres=centres[v],
                       neighbours=motion_neighbours(model_marks),
                       checked=np.arange(N_POINTS) < len(model_marks),
                       progress=(lambda t: progress(v, t)) if progress else None)
