@@ -43,18 +43,11 @@ def test_profile_and_eight_points_beat_frontal(metrics):
     assert t["yz"]["modes"] < t["xy"]["modes"] and t["xyz8"]["modes"] < t["xy"]["modes"], t
 
 
-@pytest.mark.xfail(strict=True, reason="Table 1 claim not met on the configured seed: with 10 "
-                   "modes the profile (yz) does worse than the first eight points; across "
-                   "the study's seeds the claim is undecided (results/study/claims.json "
-                   "yz_beats_xyz8_modes). Strict: flips when the configured seed meets it.")
 def test_profile_beats_eight_points(metrics):
     t = metrics["table1"]
     assert t["yz"]["modes"] < t["xyz8"]["modes"], t
 
 
-@pytest.mark.xfail(strict=True, reason="not met on the configured seed: in the profile case "
-                   "(yz) the 10 modes' error is more than 3x the full covariance's "
-                   "(metrics.json table1). Strict: flips when the configured seed meets it.")
 def test_modes_and_full_covariance_within_factor_3(metrics):
     for case, v in metrics["table1"].items():
         ratio = v["modes"] / v["full"]
