@@ -177,20 +177,32 @@ def mark_params(marker_nodes, rng, a, min_spacing_mm, view_dirs, max_view_deg,
     rules = PaintRules(a, p, min_spacing_mm, view_dirs, max_view_deg)
 
     def residuals(x):
-        params = x.reshape(-1, 2)
-        return np.concatenate([((params - wanted) * unit).ravel(),
+        # x: (..., 32), every rule vectorized over the leading axes (the Jacobian's batch).
+        params = x.reshape(x.shape[:-1] + (-1, 2))
+        return np.concatenate([((params - wanted) * unit).reshape(x.shape),
                                100.0 * rules.crowding(params), 100.0 * rules.on_site(params),
-                               100.0 * rules.unseen(params)])
+                               100.0 * rules.unseen(params)], axis=-1)
 
     lo = np.column_stack([np.full(len(wanted), -np.inf), np.full(len(wanted), 0.04)]).ravel()
     hi = np.column_stack([np.full(len(wanted), np.inf), np.full(len(wanted), 0.7)]).ravel()
+
+    def jacobian(x):
+        # Forward differences with scipy's step, all 32 steps in one batched evaluation of
+        # the rules (scipy's own differences evaluate them once a step, most of the
+        # painting's time).
+        h = np.sqrt(np.finfo(float).eps) * np.maximum(1.0, np.abs(x))
+        h = np.where(x + h > hi, -h, h)
+        steps = x + np.diag(h)
+        return ((residuals(steps) - residuals(x)) / h[:, None]).T
+
     # Each round starts every mark at the nearest place both views see (the view test is
     # far from convex: on the upper lip's midline only a narrow band across the lip faces
     # both, and the solver stalls outside it), from where the last round left it.
     marks = wanted
     for _ in range(3):
         start = rules.nearest_seen(marks, unit)
-        marks = least_squares(residuals, start.ravel(), bounds=(lo, hi)).x.reshape(-1, 2)
+        marks = least_squares(residuals, start.ravel(), jac=jacobian,
+                              bounds=(lo, hi)).x.reshape(-1, 2)
         if not rules.unseen(marks).any():
             break
     rules.check(marks)
@@ -212,19 +224,20 @@ class PaintRules:
         self.min_cos = np.cos(np.radians(max_view_deg))
 
     def crowding(self, params):
-        pts = lip_surface(params[:, 0], params[:, 1], self.a)
+        pts = lip_surface(params[..., 0], params[..., 1], self.a)
         i, j = self.pairs
-        return np.maximum(self.min_spacing_mm - np.linalg.norm(pts[i] - pts[j], axis=1), 0.0)
+        return np.maximum(self.min_spacing_mm
+                          - np.linalg.norm(pts[..., i, :] - pts[..., j, :], axis=-1), 0.0)
 
     def on_site(self, params):
         # Near a corner a step in theta hardly moves the point: the offset is kept in mm.
-        off = np.linalg.norm(lip_surface(params[:, 0], params[:, 1], self.a) - self.sites,
-                             axis=1)
+        off = np.linalg.norm(lip_surface(params[..., 0], params[..., 1], self.a) - self.sites,
+                             axis=-1)
         return np.maximum(MIN_SITE_OFFSET_MM - off, 0.0)
 
     def unseen(self, params):
         cos = surface_normals(params, self.a) @ self.view_dirs.T
-        return 10.0 * np.maximum(self.min_cos - cos.min(axis=1), 0.0)
+        return 10.0 * np.maximum(self.min_cos - cos.min(axis=-1), 0.0)
 
     def nearest_seen(self, wanted, unit, reach_mm=5.0, margin=0.02):
         """For each wanted mark, the nearest place (in ``unit`` mm along and across the lip,
@@ -282,17 +295,16 @@ class PaintRules:
 
 
 def surface_normals(params, a, step=1e-4):
-    """Unit outward normals of the rest lips at ``params`` (V, 2), (V, 3): the cross
+    """Unit outward normals of the rest lips at ``params`` (..., 2), (..., 3): the cross
     product of the surface's derivatives along and across the lip (central differences),
     turned to face out of the face (+z)."""
     params = np.asarray(params, float)
-    d_theta = (lip_surface(params[:, 0] + step, params[:, 1], a)
-               - lip_surface(params[:, 0] - step, params[:, 1], a))
-    d_tau = (lip_surface(params[:, 0], params[:, 1] + step, a)
-             - lip_surface(params[:, 0], params[:, 1] - step, a))
+    theta, tau = params[..., 0], params[..., 1]
+    d_theta = lip_surface(theta + step, tau, a) - lip_surface(theta - step, tau, a)
+    d_tau = lip_surface(theta, tau + step, a) - lip_surface(theta, tau - step, a)
     n = np.cross(d_theta, d_tau)
-    n /= np.linalg.norm(n, axis=1, keepdims=True)
-    return n * np.where(n[:, 2:3] < 0, -1.0, 1.0)
+    n /= np.linalg.norm(n, axis=-1, keepdims=True)
+    return n * np.where(n[..., 2:3] < 0, -1.0, 1.0)
 
 
 def surface_weights(params, a, commissure_mm=3.5):
