@@ -28,8 +28,8 @@ speaker:
   asymmetry_mm: 1.0        # surface subject: left-right asymmetry (width, corner height)
   min_mark_spacing_mm: 4.4 # surface subject: ink marks at least this far apart, centre to
                            # centre (two dot diameters: a dot's width of bare lip between dots)
-  mark_view_deg: 60.0      # surface subject: ink marks where both views see the rest lips
-                           # within this of their normal (paper section 3: seen from both views)
+  mark_view_deg: 60.0      # surface subject: ink marks where both views see the first frame's
+                           # lips within this of their normal (paper section 3: seen from both views)
   protrusion_mm: 9.0       # forward push of the lips' centre at full rounding (u, w, o, sh)
   jaw_pivot_mm: [0.0, 12.0, -75.0]  # a point on the jaw's rotation axis (head coords)
   nose_mm: [0.0, 30.0, 20.0]        # nose mark (head coords)

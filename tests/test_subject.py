@@ -91,8 +91,9 @@ def test_the_marks_are_painted_apart_seen_and_near_their_sites(lip, seed, view_d
     rng = stage_rng(seed, "speaker")
     a = subject.anatomy(rng, 1.0)
     site = subject.node_params()[lip.markers]
-    unspaced = subject.mark_params(lip.markers, copy.deepcopy(rng), a, 0.0, view_dirs, 60.0)
-    spaced = subject.mark_params(lip.markers, rng, a, 4.4, view_dirs, 60.0)
+    jitter = subject.mark_jitter(rng, a, 16)
+    unspaced = subject.mark_params(lip.markers, jitter, a, 0.0, view_dirs, 60.0)
+    spaced = subject.mark_params(lip.markers, jitter, a, 4.4, view_dirs, 60.0)
     for marks, least in ((spaced, 4.4 * 0.999), (unspaced, 0.0)):
         pts = subject.lip_surface(marks[:, 0], marks[:, 1], a)
         d = np.linalg.norm(pts[:, None] - pts[None], axis=2)
@@ -109,19 +110,94 @@ def test_the_marks_are_painted_apart_seen_and_near_their_sites(lip, seed, view_d
     assert np.median(moved) < 0.3 and moved.max() < 5.0, moved.round(2)
 
 
+def test_the_marks_are_painted_where_the_rig_sees_the_first_frame(surface_config, lip,
+                                                                   surface_truth):
+    """The painter judges the lips as the take starts (articulation, shape field, head pose
+    of frame 0), and that judgement is of the lips the truth films: the painter's own map
+    from parameters to frame 0 gives the truth's marks there, and every mark faces both of
+    the rig's centres within ``mark_view_deg`` (half a degree of slack) in that frame."""
+    from lipphys.synth.occlusion import rig_view_centres
+    from lipphys.synth.scene import build_rig
+    from lipphys.synth.speaker import (
+        SurfaceSubject,
+        articulation_track,
+        head_motion,
+        utterance_schedule,
+    )
+
+    sp = surface_config["speaker"]
+    t = surface_truth
+    rng = stage_rng(surface_config["seed"], "speaker")
+    lips = SurfaceSubject(lip.markers, sp, rng)
+    # The performance's own draws follow the subject's, as in simulate.
+    centres, widths, targets = utterance_schedule(sp["utterance"], sp["n_frames"], sp["fps"],
+                                                  sp["token_ms"], sp["variation"], rng)
+    art, _ = articulation_track(centres, widths, targets, t["times"], sp["coarticulation"])
+    R, tr = head_motion(t["times"], sp["head_rotation_deg"], sp["head_translation_mm"], rng)
+    np.testing.assert_allclose(R, t["head_R"], atol=1e-12)
+    filmed = lips.filmed(art[0], R[0], tr[0], np.asarray(sp["jaw_pivot_mm"], float),
+                         sp["protrusion_mm"])
+    np.testing.assert_allclose(filmed(t["mark_params"]), t["markers"][0], atol=1e-9)
+    views = subject.FilmedViews(filmed, rig_view_centres(*build_rig(surface_config["rig"])),
+                                R[0][:, 2])
+    cos = views.cosines(t["mark_params"])
+    assert cos.min() >= np.cos(np.radians(sp["mark_view_deg"] + 0.5)), \
+        np.degrees(np.arccos(cos.min(axis=1))).round(1)
+    # The same normals as the truth's marks carry (their two neighbours' cross product).
+    n_world = t["mark_normals_head"][0] @ R[0].T
+    q = filmed(t["mark_params"])
+    to = rig_view_centres(*build_rig(surface_config["rig"]))[None] - q[:, None]
+    truth_cos = (n_world[:, None] * to).sum(-1) / np.linalg.norm(to, axis=-1)
+    np.testing.assert_allclose(cos, truth_cos, atol=2e-3)
+
+
+def test_a_mark_the_lips_hide_moves_to_the_nearest_clear_place(lip, view_dirs):
+    """``blocked`` stands for the ray test: here every place nearer the border than tau 0.3
+    on the upper lip's left half is hidden. The marks there move across the lip to just past
+    0.3 (the nearest clear place, not farther), keeping the other rules; no other mark moves."""
+    rng = stage_rng(2, "speaker")
+    a = subject.anatomy(rng, 1.0)
+    jitter = subject.mark_jitter(rng, a, 16)
+    free = subject.mark_params(lip.markers, jitter, a, 4.4, view_dirs, 60.0)
+
+    def blocked(params):
+        p = np.atleast_2d(params)
+        return (np.sin(p[:, 0]) > 0) & (np.cos(p[:, 0]) > 0) & (p[:, 1] < 0.3)
+
+    hidden = blocked(free)
+    assert hidden.any() and not hidden.all()
+    moved = subject.mark_params(lip.markers, jitter, a, 4.4, view_dirs, 60.0, blocked=blocked)
+    assert not blocked(moved).any()
+    np.testing.assert_array_equal(moved[~hidden], free[~hidden])
+    # No farther than straight across the lip to the first clear row of the search grid.
+    unit = np.array([a["half_width"], 10.0])
+    across = 10.0 * (0.3 + 0.011 - free[hidden, 1])
+    assert (np.linalg.norm((moved[hidden] - free[hidden]) * unit, axis=1) <= across).all()
+    pts = subject.lip_surface(moved[:, 0], moved[:, 1], a)
+    d = np.linalg.norm(pts[:, None] - pts[None], axis=2)
+    assert d[np.triu_indices(16, 1)].min() >= 4.4 * 0.999
+
+    def everywhere(params):
+        return np.ones(len(np.atleast_2d(params)), bool)
+
+    with pytest.raises(ValueError, match=r"ink marks \[.*\] are hidden from a view by the lips"):
+        subject.mark_params(lip.markers, jitter, a, 4.4, view_dirs, 60.0, blocked=everywhere)
+
+
 def test_marks_that_cannot_be_spaced_or_seen_say_which(lip, view_dirs):
     rng = stage_rng(1, "speaker")
     a = subject.anatomy(rng, 1.0)
+    jitter = subject.mark_jitter(rng, a, 16)
     with pytest.raises(ValueError, match=r"cannot be kept 15.0 mm apart .*marks \d+-\d+"):
-        subject.mark_params(lip.markers, copy.deepcopy(rng), a, 15.0, view_dirs, 60.0)
+        subject.mark_params(lip.markers, jitter, a, 15.0, view_dirs, 60.0)
     # Views 120 degrees apart: no lip faces both within 50 degrees.
     apart = np.array([[np.sin(1.05), 0.0, np.cos(1.05)], [-np.sin(1.05), 0.0, np.cos(1.05)]])
     with pytest.raises(ValueError, match=r"ink marks \[.*\] cannot be painted where both views"):
-        subject.mark_params(lip.markers, rng, a, 0.0, apart, 50.0)
+        subject.mark_params(lip.markers, jitter, a, 0.0, apart, 50.0)
 
 
 def test_the_surface_subject_needs_the_views_its_marks_are_painted_for(surface_config, lip):
-    with pytest.raises(ValueError, match="view_dirs"):
+    with pytest.raises(ValueError, match="view_centres"):
         simulate(lip.nodes, lip.markers, surface_config["speaker"],
                  stage_rng(surface_config["seed"], "speaker"))
 

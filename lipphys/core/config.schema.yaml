@@ -61,7 +61,7 @@ properties:
         enum: [ring, anatomical]
       asymmetry_mm: {description: "left-right asymmetry of the surface subject (width, corner height) [mm]", type: number, minimum: 0, maximum: 5}
       min_mark_spacing_mm: {description: "surface subject: the ink marks are painted at least this far apart, centre to centre, on the rest lips (a person leaves room between dots; twice render.dot_diameter_mm leaves a dot's width between them) [mm]", type: number, minimum: 0, maximum: 8}
-      mark_view_deg: {description: "surface subject: the ink marks are painted where both views (camera and mirror) see the rest lips within this angle of their normal (the paper chose points visible from both views) [deg]", type: number, exclusiveMinimum: 0, maximum: 90}
+      mark_view_deg: {description: "surface subject: the ink marks are painted where both views (camera and mirror) see the lips of the first frame within this angle of their normal, with nothing of the lips in the way (the paper chose points visible from both views) [deg]", type: number, exclusiveMinimum: 0, maximum: 90}
       jaw_pivot_mm:
         description: "a point on the jaw axis (parallel to x), head coordinates [mm]"
         type: array

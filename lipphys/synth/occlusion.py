@@ -56,10 +56,16 @@ def view_occlusion(truth, camera, mirror, marker_nodes, grazing_cos):
 
 def rig_view_dirs(camera, mirror):
     """Unit directions from the mouth (the head's origin, at rest) to the camera's centre and
-    to its reflection in the mirror (the mirror view's centre), (2, 3): what a person painting
-    the marks checks them against."""
-    centres = np.stack([camera.centre, mirror.reflect(camera.centre)])
+    to its reflection in the mirror (the mirror view's centre), (2, 3)."""
+    centres = rig_view_centres(camera, mirror)
     return centres / np.linalg.norm(centres, axis=1, keepdims=True)
+
+
+def rig_view_centres(camera, mirror):
+    """The rig's two centres of projection, world mm, (2, 3): the camera's and its
+    reflection in the mirror (the mirror view's): what a person painting the marks checks
+    them against."""
+    return np.stack([camera.centre, mirror.reflect(camera.centre)])
 
 
 def filmed_performance(model_nodes, marker_nodes, speaker_cfg, rig_cfg, seed):
@@ -81,7 +87,7 @@ def filmed_performance(model_nodes, marker_nodes, speaker_cfg, rig_cfg, seed):
     """
     camera, mirror = build_rig(rig_cfg)
     truth = simulate(model_nodes, marker_nodes, speaker_cfg, stage_rng(seed, "speaker"),
-                     view_dirs=rig_view_dirs(camera, mirror))
+                     view_centres=rig_view_centres(camera, mirror))
     # The teeth and tongue are objects in the scene (the renderer draws them); what a view
     # cannot see for its geometry is only recorded.
     truth["mouth_occluded"] = truth["occluded"]

@@ -21,6 +21,7 @@ import numpy as np
 
 from lipphys.core.marks import N_POINTS
 from lipphys.model import mesh
+from lipphys.synth import subject
 
 ARTICULATORS = ("jaw", "spread", "round", "upper_raise", "lower_tuck", "compress")
 
@@ -81,7 +82,8 @@ def _smoothstep(x):
     return x * x * (3 - 2 * x)
 
 
-def articulate(rest, params, lower_weight, front_weight, jaw_pivot, protrusion_mm=9.0):
+def articulate(rest, params, lower_weight, front_weight, jaw_pivot, protrusion_mm=9.0,
+               half_width=None):
     """Apply the articulatory model to the rest lips (nonlinear in ``params``).
 
     Parameters
@@ -99,6 +101,9 @@ def articulate(rest, params, lower_weight, front_weight, jaw_pivot, protrusion_m
     protrusion_mm : float
         Forward push of the lips' centre at full rounding (``round`` = 1), before the
         quadratic roll-off: the share of depth motion in the performance.
+    half_width : float, optional
+        The mouth's half width (mm); default: the widest of ``rest``. Give it to move a few
+        points of the lips as they move with the whole.
 
     Returns
     -------
@@ -108,7 +113,7 @@ def articulate(rest, params, lower_weight, front_weight, jaw_pivot, protrusion_m
     jaw, spread, rnd, raise_, tuck, comp = (params[:, i, None] for i in range(6))
     x, y, z = (np.broadcast_to(rest[:, i], (len(params), len(rest))).copy() for i in range(3))
     up = 1.0 - lower_weight
-    half_w = np.abs(rest[:, 0]).max()
+    half_w = np.abs(rest[:, 0]).max() if half_width is None else float(half_width)
     xn = rest[:, 0] / half_w  # -1..1 across the mouth
     centre = 1.0 - xn**2  # 1 at the midline, 0 at the corners
 
@@ -249,7 +254,7 @@ def euler_to_matrix(angles):
     return Rz @ Ry @ Rx
 
 
-def simulate(model_nodes, marker_nodes, cfg, rng, view_dirs=None):
+def simulate(model_nodes, marker_nodes, cfg, rng, view_centres=None):
     """The whole synthetic performance.
 
     Parameters
@@ -260,9 +265,10 @@ def simulate(model_nodes, marker_nodes, cfg, rng, view_dirs=None):
     cfg : dict
         The ``speaker`` section of the config.
     rng : numpy.random.Generator
-    view_dirs : (K, 3) ndarray, optional
-        Unit directions from the mouth to the rig's views (``rig_view_dirs``): the surface
-        subject's marks are painted where they see them (required for that subject).
+    view_centres : (K, 3) ndarray, optional
+        The rig's centres of projection in world mm (the camera and its reflection in the
+        mirror): the surface subject's marks are painted where they see them in the first
+        frame (required for that subject).
 
     Returns
     -------
@@ -278,10 +284,11 @@ def simulate(model_nodes, marker_nodes, cfg, rng, view_dirs=None):
         raise ValueError(f"speaker.fps must be positive, got {fps}")
     surface = cfg["subject"] == "surface"
     if surface:
-        if view_dirs is None:
+        if view_centres is None:
             raise ValueError("the surface subject's ink marks are painted where the rig's "
-                             "views see them: pass view_dirs (filmed_performance does)")
-        rest, lower, front, extra = surface_subject(marker_nodes, cfg, rng, view_dirs)
+                             "views see them: pass view_centres (filmed_performance does)")
+        lips = SurfaceSubject(marker_nodes, cfg, rng)
+        rest, lower, front = lips.rest, lips.lower, lips.front
     else:
         rest = subject_lips(model_nodes, cfg["scale_mm"], cfg["shape_amplitude_mm"], rng)
         rest -= rest[:mesh.N_LIP_NODES].mean(axis=0) * np.array([1, 1, 0])
@@ -290,9 +297,15 @@ def simulate(model_nodes, marker_nodes, cfg, rng, view_dirs=None):
     centres, widths, targets = utterance_schedule(cfg["utterance"], n_frames, fps,
                                                   cfg["token_ms"], cfg["variation"], rng)
     params, weights = articulation_track(centres, widths, targets, times, cfg["coarticulation"])
-    head_lips = articulate(rest, params, lower, front, np.asarray(cfg["jaw_pivot_mm"], float),
-                           cfg["protrusion_mm"])
+    pivot = np.asarray(cfg["jaw_pivot_mm"], float)
     R, t = head_motion(times, cfg["head_rotation_deg"], cfg["head_translation_mm"], rng)
+    if surface:
+        # The marks are painted, and checked in the rig's monitors, on the lips as the take
+        # starts: its first frame's articulation and head pose.
+        lips.paint(params[0], R[0], t[0], view_centres, pivot, cfg["protrusion_mm"])
+        rest, lower, front = lips.rest, lips.lower, lips.front
+    head_lips = articulate(rest, params, lower, front, pivot, cfg["protrusion_mm"],
+                           half_width=lips.half_width if surface else None)
     nose_head = np.asarray(cfg["nose_mm"], dtype=float)
     world = np.einsum("tij,tnj->tni", R, head_lips) + t[:, None, :]
     nose = np.einsum("tij,j->ti", R, nose_head) + t
@@ -305,16 +318,21 @@ def simulate(model_nodes, marker_nodes, cfg, rng, view_dirs=None):
     }
     if cfg["face"] != "ring":  # the ring leaves the truth as it was (older runs)
         out["face"] = np.array(cfg["face"])
-    return split_surface(out, extra) if surface else out
+    return split_surface(out, lips.extra) if surface else out
 
 
-def surface_subject(marker_nodes, cfg, rng, view_dirs):
+class SurfaceSubject:
     """The independent high-resolution subject (``lipphys.synth.subject``) at rest, with the
     points the truth carries: the surface's own vertices, the model nodes' corresponding
-    points, the ink marks, and two neighbours of each mark for its normal.
+    points, and once ``paint`` has placed them the ink marks and two neighbours of each mark
+    for its normal.
 
-    Returns
-    -------
+    Everything the seed draws for the subject is drawn here, in the order it always was
+    (anatomy, the painter's hand, the shape field), so the performance's own draws follow
+    unchanged; where the marks go is decided by ``paint``, once the first frame is known.
+
+    Attributes
+    ----------
     rest : (N, 3) ndarray
         All those points, head mm.
     lower, front : (N,) ndarray
@@ -322,26 +340,75 @@ def surface_subject(marker_nodes, cfg, rng, view_dirs):
     extra : dict
         Index ranges and the surface's triangles and parameters.
     """
-    from lipphys.synth import subject
 
-    a = subject.anatomy(rng, cfg["asymmetry_mm"])
-    grid, faces = subject.surface_grid()
-    nodes = subject.node_params()
-    marks = subject.mark_params(marker_nodes, rng, a, cfg["min_mark_spacing_mm"], view_dirs,
-                                cfg["mark_view_deg"])
-    eps = 1e-3
-    params = np.concatenate([grid, nodes, marks, marks + [eps, 0], marks + [0, eps]])
-    rest = subject.lip_surface(params[:, 0], params[:, 1], a)
-    rest += smooth_field(rest, cfg["shape_amplitude_mm"], rng)
-    rest -= rest[:len(grid)].mean(axis=0) * np.array([1, 1, 0])
-    lower, front = subject.surface_weights(params, a)
-    sizes = np.cumsum([0, len(grid), len(nodes), len(marks), len(marks), len(marks)])
-    return rest, lower, front, {"sizes": sizes, "faces": faces, "grid": grid,
-                                "node_params": nodes, "mark_params": marks}
+    #: Parameter step to each mark's two neighbours (its normal in the truth).
+    NEIGHBOUR_STEP = 1e-3
+
+    def __init__(self, marker_nodes, cfg, rng):
+        self.marker_nodes, self.cfg = np.asarray(marker_nodes), cfg
+        self.a = subject.anatomy(rng, cfg["asymmetry_mm"])
+        self.jitter = subject.mark_jitter(rng, self.a, len(self.marker_nodes))
+        self.grid, self.faces = subject.surface_grid()
+        self.nodes = subject.node_params()
+        fixed = np.concatenate([self.grid, self.nodes])
+        surface = subject.lip_surface(fixed[:, 0], fixed[:, 1], self.a)
+        self.field = SmoothField(surface, cfg["shape_amplitude_mm"], rng)
+        surface = surface + self.field(surface)
+        self.offset = surface[:len(self.grid)].mean(axis=0) * np.array([1, 1, 0])
+        self.half_width = np.abs(surface[:len(self.grid), 0] - self.offset[0]).max()
+        self._set(fixed, np.zeros((0, 2)))
+
+    def rest_at(self, params):
+        """The rest lips (shape field and centring included) at ``params`` (..., 2), (..., 3)
+        head mm."""
+        p = subject.lip_surface(params[..., 0], params[..., 1], self.a)
+        return p + self.field(p.reshape(-1, 3)).reshape(p.shape) - self.offset
+
+    def _set(self, fixed, marks):
+        eps = self.NEIGHBOUR_STEP
+        params = np.concatenate([fixed, marks, marks + [eps, 0], marks + [0, eps]])
+        self.rest = self.rest_at(params)
+        self.lower, self.front = subject.surface_weights(params, self.a)
+        sizes = np.cumsum([0, len(self.grid), len(self.nodes)] + [len(marks)] * 3)
+        self.extra = {"sizes": sizes, "faces": self.faces, "grid": self.grid,
+                      "node_params": self.nodes, "mark_params": marks}
+
+    def filmed(self, articulation, head_R, head_t, jaw_pivot, protrusion_mm):
+        """The lips of one frame as a function of the surface's parameters: ``(params
+        (..., 2)) -> (..., 3)`` world mm."""
+        def points(params):
+            flat = params.reshape(-1, 2)
+            lower, front = subject.surface_weights(flat, self.a)
+            head = articulate(self.rest_at(flat), articulation[None], lower, front, jaw_pivot,
+                              protrusion_mm, half_width=self.half_width)[0]
+            return (head @ head_R.T + head_t).reshape(params.shape[:-1] + (3,))
+
+        return points
+
+    def paint(self, articulation, head_R, head_t, view_centres, jaw_pivot, protrusion_mm):
+        """Paint the marks (``subject.mark_params``) where the views see the lips of the
+        frame given (its articulation (6,) and head pose): facing every view within
+        ``speaker.mark_view_deg``, and with no part of the lips between the mark and a
+        view's centre (``segments_blocked`` on the surface's own triangles); add them to
+        ``rest``."""
+        from lipphys.synth.scene import segments_blocked  # scene imports this module
+
+        filmed = self.filmed(articulation, head_R, head_t, jaw_pivot, protrusion_mm)
+        views = subject.FilmedViews(filmed, view_centres, head_R[:, 2])
+        triangles = filmed(self.grid)[self.faces]
+
+        def blocked(params):
+            q = filmed(params)
+            return np.any([segments_blocked(c, q, triangles) for c in views.centres], axis=0)
+
+        marks = subject.mark_params(self.marker_nodes, self.jitter, self.a,
+                                    self.cfg["min_mark_spacing_mm"], views,
+                                    self.cfg["mark_view_deg"], blocked=blocked)
+        self._set(np.concatenate([self.grid, self.nodes]), marks)
 
 
 def split_surface(out, extra):
-    """The articulated points of ``surface_subject`` sorted into the truth's keys:
+    """The articulated points of a ``SurfaceSubject`` sorted into the truth's keys:
     ``surface_head (T, V, 3)``, ``surface_faces``, ``surface_params``, ``marks_head``,
     ``marks_rest_head`` (where they were painted, on the rest lips),
     ``mark_normals_head`` (unit, toward the camera side), and in world mm ``nodes``
@@ -368,15 +435,26 @@ def split_surface(out, extra):
             "mark_normals_head": n}
 
 
-def smooth_field(points, amplitude_mm, rng, centre=None):
+class SmoothField:
     """A smooth, subject-specific shape difference: a random quadratic polynomial field (10
-    monomials per axis) of the points' coordinates about ``centre`` (default their mean) in
-    units of their half extent, about ``amplitude_mm`` in size, (N, 3) mm."""
-    half = np.ptp(points, axis=0) / 2 + 1e-9
-    centre = points.mean(axis=0) if centre is None else centre
-    x, y, z = ((points - centre) / half).T
-    basis = np.stack([x, y, z, x * x, y * y, z * z, x * y, y * z, x * z, x * y * y], axis=1)
-    return basis @ rng.normal(scale=amplitude_mm / 3, size=(basis.shape[1], 3))
+    monomials per axis) of the coordinates about ``centre`` (default the points' mean) in
+    units of the points' half extent, about ``amplitude_mm`` in size; drawn once from
+    ``rng``, then evaluated at any points, (M, 3) -> (M, 3) mm."""
+
+    def __init__(self, points, amplitude_mm, rng, centre=None):
+        self.half = np.ptp(points, axis=0) / 2 + 1e-9
+        self.centre = points.mean(axis=0) if centre is None else centre
+        self.coefficients = rng.normal(scale=amplitude_mm / 3, size=(10, 3))
+
+    def __call__(self, points):
+        x, y, z = ((points - self.centre) / self.half).T
+        basis = np.stack([x, y, z, x * x, y * y, z * z, x * y, y * z, x * z, x * y * y], axis=1)
+        return basis @ self.coefficients
+
+
+def smooth_field(points, amplitude_mm, rng, centre=None):
+    """``SmoothField`` drawn for ``points`` and evaluated there, (N, 3) mm."""
+    return SmoothField(points, amplitude_mm, rng, centre)(points)
 
 
 def occlusions(utterance, params, weights, cfg):

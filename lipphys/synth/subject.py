@@ -130,14 +130,24 @@ def node_params():
     return np.column_stack([2 * np.pi * k / mesh.N_RING, NODE_TAU[j]])
 
 
-def mark_params(marker_nodes, rng, a, min_spacing_mm, view_dirs, max_view_deg,
-                spread_mm=0.8):
+def mark_jitter(rng, a, n_marks, spread_mm=0.8):
+    """The painter's hand: how far off its site each mark is meant to go, about
+    ``spread_mm`` along and across the lip, (n_marks, 2) in ``theta, tau``.
+
+    Drawn before the lips' shape field and the performance, and so before anyone knows
+    where the marks will end up (``mark_params``)."""
+    d_theta = rng.normal(scale=spread_mm / a["half_width"], size=n_marks)
+    d_tau = rng.normal(scale=spread_mm / 10.0, size=n_marks)
+    return np.column_stack([d_theta, d_tau])
+
+
+def mark_params(marker_nodes, jitter, a, min_spacing_mm, views, max_view_deg, blocked=None):
     """Where the ink marks are painted: near the model's marker sites, as a person would
-    put them, but not on them (at least ``MIN_SITE_OFFSET_MM`` away) -- each off by about
-    ``spread_mm`` along the lip, kept on the vermilion (tau in 0.04..0.7), no two closer
+    put them, but not on them (at least ``MIN_SITE_OFFSET_MM`` away) -- each off by its
+    ``jitter``, kept on the vermilion (tau in 0.04..0.7), no two closer
     than ``min_spacing_mm`` centre to centre on the rest lips (a person leaves room between
     dots so that each stays a dot of its own; on real-sized lips the model's sites crowd at
-    the corners and across the closed mouth), and each where every view sees the rest lips
+    the corners and across the closed mouth), and each where every view sees the lips
     within ``max_view_deg`` of their normal (the paper, section 3: points "visible over a
     reasonable range of head rotation from both perspectives"; on real-sized lips the
     vermilion next to its border faces up or down, and a corner faces one view only).
@@ -149,13 +159,20 @@ def mark_params(marker_nodes, rng, a, min_spacing_mm, view_dirs, max_view_deg,
     Parameters
     ----------
     marker_nodes : (16,) int ndarray
-    rng : numpy.random.Generator
+    jitter : (16, 2) ndarray
+        From ``mark_jitter``.
     a : dict
         From ``anatomy``.
     min_spacing_mm : float
-    view_dirs : (K, 3) ndarray
-        Unit directions from the mouth to each view's centre of projection (head axes).
+    views : FilmedViews, or (K, 3) ndarray
+        What the views see (the lips as filmed), or unit directions from the mouth to each
+        view's centre of projection (head axes: the rest lips, ``RestViews``).
     max_view_deg : float
+    blocked : callable, optional
+        ``(P, 2) -> (P,)`` bool: whether the lips hide the place from some view (a ray
+        test on the lips as filmed). A mark they hide is moved to the nearest place they do
+        not (``PaintRules.clear_of``), as a person checking the marks in the rig's monitors
+        would; one no place within reach clears is an error.
 
     Returns
     -------
@@ -166,15 +183,16 @@ def mark_params(marker_nodes, rng, a, min_spacing_mm, view_dirs, max_view_deg,
 
     half_width = a["half_width"]
     p = node_params()[marker_nodes]
-    d_theta = rng.normal(scale=spread_mm / half_width, size=len(p))
-    d_tau = rng.normal(scale=spread_mm / 10.0, size=len(p))
+    d_theta, d_tau = np.asarray(jitter, float).T
     # Away from the site itself (kept below in mm: near a corner theta hardly moves it).
     least = MIN_SITE_OFFSET_MM / half_width
     d_theta = np.where(np.abs(d_theta) < least, np.sign(d_theta + 1e-12) * least, d_theta)
     wanted = np.column_stack([p[:, 0] + d_theta, np.clip(p[:, 1] + d_tau, 0.04, 0.7)])
     # Parameter steps in about-mm units: theta by the half width, tau by a lip height.
     unit = np.array([half_width, 10.0])
-    rules = PaintRules(a, p, min_spacing_mm, view_dirs, max_view_deg)
+    if not hasattr(views, "cosines"):
+        views = RestViews(a, views)
+    rules = PaintRules(a, p, min_spacing_mm, views, max_view_deg)
 
     def residuals(x):
         # x: (..., 32), every rule vectorized over the leading axes (the Jacobian's batch).
@@ -205,8 +223,61 @@ def mark_params(marker_nodes, rng, a, min_spacing_mm, view_dirs, max_view_deg,
                               bounds=(lo, hi)).x.reshape(-1, 2)
         if not rules.unseen(marks).any():
             break
+    if blocked is not None:
+        marks = rules.clear_of(marks, unit, blocked)
+        hidden = blocked(marks)
+        if hidden.any():
+            raise ValueError(f"ink marks {np.flatnonzero(hidden).tolist()} are hidden from a "
+                             f"view by the lips themselves wherever they could be painted "
+                             f"near their sites: check the rig (rig.azimuth_deg, rig.mirror)")
     rules.check(marks)
     return marks
+
+
+class RestViews:
+    """The views' cosines to the rest lips' normals (``surface_normals``), each view a fixed
+    direction from the mouth (head axes, (K, 3) unit)."""
+
+    def __init__(self, a, view_dirs):
+        self.a, self.view_dirs = a, np.asarray(view_dirs, float).reshape(-1, 3)
+
+    def cosines(self, params):
+        """(..., 2) parameters -> (..., K) cosines."""
+        return surface_normals(params, self.a) @ self.view_dirs.T
+
+
+class FilmedViews:
+    """The views' cosines to the lips as filmed: the normal of ``points(params)`` (world
+    mm, central differences, turned to face ``outward``) against the direction from the
+    point to each centre of projection.
+
+    Parameters
+    ----------
+    points : callable
+        ``(..., 2) -> (..., 3)`` world mm (``SurfaceSubject.filmed``).
+    centres : (K, 3) ndarray
+        The views' centres of projection, world mm.
+    outward : (3,) ndarray
+        Out of the face (the head's z axis in world coordinates).
+    """
+
+    def __init__(self, points, centres, outward, step=1e-4):
+        self.points, self.step = points, step
+        self.centres = np.asarray(centres, float).reshape(-1, 3)
+        self.outward = np.asarray(outward, float)
+
+    def cosines(self, params):
+        """(..., 2) parameters -> (..., K) cosines."""
+        params = np.asarray(params, float)
+        h = self.step
+        both = np.stack([params + [h, 0], params - [h, 0], params + [0, h], params - [0, h],
+                         params])
+        q = self.points(both)
+        n = np.cross(q[0] - q[1], q[2] - q[3])
+        n /= np.linalg.norm(n, axis=-1, keepdims=True)
+        n *= np.where(n @ self.outward < 0, -1.0, 1.0)[..., None]
+        to = self.centres - q[4][..., None, :]  # (..., K, 3)
+        return (n[..., None, :] * to).sum(-1) / np.linalg.norm(to, axis=-1)
 
 
 class PaintRules:
@@ -214,13 +285,13 @@ class PaintRules:
     it is kept: spacing (mm, per pair), offset from its site (mm) and the worst view's
     cosine (in lip heights' worth of mm, x 10), as functions of the marks' ``(theta, tau)``
     (M, 2); ``nearest_seen`` finds a place that keeps the last two, ``check`` says which
-    marks break one."""
+    marks break one. ``views`` is a ``RestViews`` or ``FilmedViews``."""
 
-    def __init__(self, a, site_params, min_spacing_mm, view_dirs, max_view_deg):
+    def __init__(self, a, site_params, min_spacing_mm, views, max_view_deg):
         self.a, self.min_spacing_mm, self.max_view_deg = a, min_spacing_mm, max_view_deg
         self.sites = lip_surface(site_params[:, 0], site_params[:, 1], a)
         self.pairs = np.triu_indices(len(site_params), 1)
-        self.view_dirs = np.asarray(view_dirs, float).reshape(-1, 3)
+        self.views = views
         self.min_cos = np.cos(np.radians(max_view_deg))
 
     def crowding(self, params):
@@ -236,13 +307,29 @@ class PaintRules:
         return np.maximum(MIN_SITE_OFFSET_MM - off, 0.0)
 
     def unseen(self, params):
-        cos = surface_normals(params, self.a) @ self.view_dirs.T
+        cos = self.views.cosines(params)
         return 10.0 * np.maximum(self.min_cos - cos.min(axis=-1), 0.0)
+
+    def _places(self, wanted, unit, reach_mm, margin):
+        """Places around each wanted mark (within ``reach_mm`` along the lip, across the
+        vermilion), (M, G, 2); whether each keeps the view and site rules, (M, G); and its
+        distance from the wanted place in ``unit`` mm, (M, G)."""
+        d_theta = np.linspace(-reach_mm, reach_mm, 41) / unit[0]
+        taus = np.linspace(0.04, 0.7, 67)
+        T, U = np.meshgrid(d_theta, taus, indexing="ij")
+        grid = np.stack([wanted[:, 0, None] + T.ravel(),
+                         np.broadcast_to(U.ravel(), (len(wanted), U.size))], -1)
+        cos = self.views.cosines(grid.reshape(-1, 2)).min(axis=1)
+        off_site = np.linalg.norm(lip_surface(grid[..., 0], grid[..., 1], self.a)
+                                  - self.sites[:, None], axis=2)
+        seen = (cos.reshape(len(wanted), -1) >= self.min_cos + margin) & \
+            (off_site > MIN_SITE_OFFSET_MM + 0.05)
+        return grid, seen, np.linalg.norm((grid - wanted[:, None]) * unit, axis=2)
 
     def nearest_seen(self, wanted, unit, reach_mm=5.0, margin=0.02):
         """For each wanted mark, the nearest place (in ``unit`` mm along and across the lip,
         within ``reach_mm`` along it, on the vermilion, off its site by more than
-        ``MIN_SITE_OFFSET_MM``) where every view sees the rest lips at a cosine of at least
+        ``MIN_SITE_OFFSET_MM``) where every view sees the lips at a cosine of at least
         ``min_cos + margin``; the wanted place itself where there is none.
 
         Parameters
@@ -256,20 +343,46 @@ class PaintRules:
         -------
         (M, 2) ndarray
         """
-        d_theta = np.linspace(-reach_mm, reach_mm, 41) / unit[0]
-        taus = np.linspace(0.04, 0.7, 67)
-        T, U = np.meshgrid(d_theta, taus, indexing="ij")
-        grid = np.stack([wanted[:, 0, None] + T.ravel(),
-                         np.broadcast_to(U.ravel(), (len(wanted), U.size))], -1)
-        cos = (surface_normals(grid.reshape(-1, 2), self.a) @ self.view_dirs.T).min(axis=1)
-        off_site = np.linalg.norm(lip_surface(grid[..., 0], grid[..., 1], self.a)
-                                  - self.sites[:, None], axis=2)
-        seen = (cos.reshape(len(wanted), -1) >= self.min_cos + margin) & \
-            (off_site > MIN_SITE_OFFSET_MM + 0.05)
-        dist = np.linalg.norm((grid - wanted[:, None]) * unit, axis=2)
+        grid, seen, dist = self._places(wanted, unit, reach_mm, margin)
         best = np.argmin(np.where(seen, dist, np.inf), axis=1)
         out = grid[np.arange(len(wanted)), best]
         return np.where(seen.any(axis=1)[:, None], out, wanted)
+
+    def clear_of(self, marks, unit, blocked, reach_mm=5.0, margin=0.02, batch=64):
+        """Each mark that a view cannot see for the lips in the way (``blocked``) moved to
+        the nearest place that keeps the other rules (``nearest_seen``'s, and the spacing
+        from every other mark) and that no view's ray to it crosses the lips.
+
+        Parameters
+        ----------
+        marks : (M, 2) ndarray
+        unit : (2,) ndarray
+        blocked : callable
+            ``(P, 2) -> (P,)`` bool: some view's ray to the place crosses the lips.
+
+        Returns
+        -------
+        (M, 2) ndarray
+            Marks no place could clear stay where they were (``check`` does not see them:
+            the caller's ``blocked`` does).
+        """
+        out = np.array(marks, float)
+        for i in np.flatnonzero(blocked(out)):
+            grid, seen, dist = self._places(out[i:i + 1], unit, reach_mm, margin)
+            grid, seen, dist = grid[0], seen[0], dist[0]
+            others = lip_surface(np.delete(out, i, 0)[:, 0], np.delete(out, i, 0)[:, 1], self.a)
+            pts = lip_surface(grid[:, 0], grid[:, 1], self.a)
+            apart = (np.linalg.norm(pts[:, None] - others[None], axis=2)
+                     >= self.min_spacing_mm).all(axis=1)
+            order = np.flatnonzero(seen & apart)
+            order = order[np.argsort(dist[order], kind="stable")]
+            for k in range(0, len(order), batch):
+                chunk = order[k:k + batch]
+                clear = ~blocked(grid[chunk])
+                if clear.any():
+                    out[i] = grid[chunk[np.argmax(clear)]]
+                    break
+        return out
 
     def check(self, marks):
         """Raise ``ValueError`` naming the marks that break a rule (5 % of the spacing, a
