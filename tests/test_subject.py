@@ -149,6 +149,20 @@ def test_the_marks_are_painted_where_the_rig_sees_the_first_frame(surface_config
     to = rig_view_centres(*build_rig(surface_config["rig"]))[None] - q[:, None]
     truth_cos = (n_world[:, None] * to).sum(-1) / np.linalg.norm(to, axis=-1)
     np.testing.assert_allclose(cos, truth_cos, atol=2e-3)
+    # Nothing of the lips lies between a mark and a view's centre as the take starts, nor
+    # in more than half of the rehearsal's frames.
+    from lipphys.synth.scene import segments_blocked
+
+    step = SurfaceSubject.REHEARSAL_STEP
+    hidden = []
+    for f in range(0, len(t["times"]), step):
+        world = t["surface_head"][f] @ t["head_R"][f].T + t["head_t"][f]
+        tri = world[t["surface_faces"]]
+        hidden.append([segments_blocked(c, t["markers"][f], tri)
+                       for c in rig_view_centres(*build_rig(surface_config["rig"]))])
+    hidden = np.array(hidden)
+    assert not hidden[0].any(), np.argwhere(hidden[0])
+    assert hidden.mean(axis=0).max() <= SurfaceSubject.MAX_HIDDEN_SHARE, hidden.mean(axis=0)
 
 
 def test_a_mark_the_lips_hide_moves_to_the_nearest_clear_place(lip, view_dirs):

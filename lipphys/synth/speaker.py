@@ -301,8 +301,8 @@ def simulate(model_nodes, marker_nodes, cfg, rng, view_centres=None):
     R, t = head_motion(times, cfg["head_rotation_deg"], cfg["head_translation_mm"], rng)
     if surface:
         # The marks are painted, and checked in the rig's monitors, on the lips as the take
-        # starts: its first frame's articulation and head pose.
-        lips.paint(params[0], R[0], t[0], view_centres, pivot, cfg["protrusion_mm"])
+        # starts (its first frame's articulation and head pose) and through a rehearsal.
+        lips.paint(params, R, t, view_centres, pivot, cfg["protrusion_mm"])
         rest, lower, front = lips.rest, lips.lower, lips.front
     head_lips = articulate(rest, params, lower, front, pivot, cfg["protrusion_mm"],
                            half_width=lips.half_width if surface else None)
@@ -343,6 +343,12 @@ class SurfaceSubject:
 
     #: Parameter step to each mark's two neighbours (its normal in the truth).
     NEIGHBOUR_STEP = 1e-3
+    #: The painter checks the marks in every this many frames of the take (a rehearsal),
+    #: and moves one the lips hide from a view in more than this share of them: the paper's
+    #: points are "visible over a reasonable range" (section 3), and a mark hidden through
+    #: most of the take would hardly be tracked.
+    REHEARSAL_STEP = 10
+    MAX_HIDDEN_SHARE = 0.5
 
     def __init__(self, marker_nodes, cfg, rng):
         self.marker_nodes, self.cfg = np.asarray(marker_nodes), cfg
@@ -386,20 +392,37 @@ class SurfaceSubject:
         return points
 
     def paint(self, articulation, head_R, head_t, view_centres, jaw_pivot, protrusion_mm):
-        """Paint the marks (``subject.mark_params``) where the views see the lips of the
-        frame given (its articulation (6,) and head pose): facing every view within
-        ``speaker.mark_view_deg``, and with no part of the lips between the mark and a
-        view's centre (``segments_blocked`` on the surface's own triangles); add them to
-        ``rest``."""
+        """Paint the marks (``subject.mark_params``) where the views see the lips: facing
+        every view within ``speaker.mark_view_deg`` as the take starts, with no part of the
+        lips between the mark and a view's centre then (``segments_blocked`` on the
+        surface's own triangles) nor in more than ``MAX_HIDDEN_SHARE`` of the frames a
+        person rehearsing the take would check (every ``REHEARSAL_STEP``-th); add them to
+        ``rest``.
+
+        Parameters
+        ----------
+        articulation : (T, 6) ndarray
+        head_R : (T, 3, 3) ndarray
+        head_t : (T, 3) ndarray
+        view_centres : (K, 3) ndarray
+            World mm.
+        jaw_pivot : (3,) ndarray
+        protrusion_mm : float
+        """
         from lipphys.synth.scene import segments_blocked  # scene imports this module
 
-        filmed = self.filmed(articulation, head_R, head_t, jaw_pivot, protrusion_mm)
-        views = subject.FilmedViews(filmed, view_centres, head_R[:, 2])
-        triangles = filmed(self.grid)[self.faces]
+        checked = np.arange(0, len(articulation), self.REHEARSAL_STEP)
+        filmed = [self.filmed(articulation[k], head_R[k], head_t[k], jaw_pivot, protrusion_mm)
+                  for k in checked]
+        views = subject.FilmedViews(filmed[0], view_centres, head_R[0][:, 2])
+        triangles = [lips(self.grid)[self.faces] for lips in filmed]
 
         def blocked(params):
-            q = filmed(params)
-            return np.any([segments_blocked(c, q, triangles) for c in views.centres], axis=0)
+            hidden = np.array([[segments_blocked(c, lips(params), tri) for c in views.centres]
+                               for lips, tri in zip(filmed, triangles, strict=True)])
+            # hidden: (frames checked, views, places)
+            share = hidden.mean(axis=0)
+            return hidden[0].any(axis=0) | (share > self.MAX_HIDDEN_SHARE).any(axis=0)
 
         marks = subject.mark_params(self.marker_nodes, self.jitter, self.a,
                                     self.cfg["min_mark_spacing_mm"], views,
