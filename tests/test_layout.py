@@ -128,6 +128,25 @@ def test_a_faint_knot_at_a_marks_layout_place_does_not_take_the_place_of_its_dot
                                        np.delete(np.vstack([here, [nose]]), p, axis=0))
 
 
+def test_the_highest_lip_dot_does_not_pass_for_the_nose(lip):
+    """The strongest candidate is the highest upper-lip dot, and a spot of shading lies just
+    below it, where that mark's dot could be: taking the lip dot for the nose, the layout
+    fits the other lip dots and the spot well. The nose is the dot far above the mouth (as
+    on a face, ``NOSE_ABOVE_MOUTH_WIDTHS``), not a lip dot a few pixels above the rest."""
+    marks = lip.nodes[lip.markers]
+    place = np.column_stack([marks[:, 0], -marks[:, 1]]) * 100 + [640, 360]
+    dots = place + np.random.default_rng(5).normal(scale=1.0, size=place.shape)
+    top = int(np.argmin(dots[:, 1]))
+    width = np.ptp(dots[:, 0])
+    assert dots[top, 1] < np.delete(dots, top, axis=0)[:, 1].min()
+    nose = [place[:, 0].mean(), place[:, 1].min() - 0.4 * width]
+    spot = dots[top] + [0.0, 2.0]
+    cand = np.vstack([dots[top], np.delete(dots, top, axis=0), spot, nose])
+    labels = layout.label_dots(cand, marks)
+    np.testing.assert_allclose(labels[16], nose)
+    np.testing.assert_allclose(labels[top], dots[top])
+
+
 def test_a_dot_missing_from_the_candidates_costs_one_mark_not_a_chain(lip):
     """With one mark's dot not among the candidates (merged with a lip's rim), the
     one-to-one fit by distance shifts its neighbours, each onto the next dot; weighed, the

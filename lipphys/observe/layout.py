@@ -30,6 +30,12 @@ MISSING_SIGMA = 3.0
 #: Top-hat discs, in dot diameters, with which the first frame is labelled (the best layout
 #: fit wins): a whole dot must fit, but the mouth corner must stay apart from a dot on it.
 LABEL_TOPHAT_PER_DIAMETER = (1.2, 1.4, 1.6)
+#: How far above the highest lip mark the nose's dot must lie, a fraction of the mouth's
+#: width: the nose mark sits on the nose's tip, 0.37-0.39 widths above the lips in the
+#: configured world's first frame and at least 0.48 on the surface subject's (36 seeds,
+#: true projections). With no margin, the highest upper-lip dot could pass for the nose
+#: while the lips' layout fitted the rest, each upper-lip mark a dot along.
+NOSE_ABOVE_MOUTH_WIDTHS = 0.15
 
 
 def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_misfit=False,
@@ -42,8 +48,9 @@ def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_m
     alternated; the best fit wins. Extra candidates (shading, the mouth opening's edges) are
     simply left unassigned; with ``darkness``, a mark whose dot is not among the candidates
     takes its place in the fitted layout (``_fit_layout``). The nose is the strongest
-    candidate that sits where a nose can be: above the fitted mouth and within its width of
-    the mouth's centre line.
+    candidate that sits where a nose can be: above the fitted mouth by
+    ``NOSE_ABOVE_MOUTH_WIDTHS`` of its width and within its width of the mouth's centre
+    line.
 
     Parameters
     ----------
@@ -79,7 +86,8 @@ def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_m
         # unfound would let its own dot pass for the nose.
         misfit, lips = _fit_layout(rest, model_marks, yaw_range_deg, dark, allow_missing=False)
         width = np.ptp(lips[:, 0])
-        if misfit <= max_residual and nose[1] < lips[:, 1].min() and \
+        if misfit <= max_residual and \
+                nose[1] < lips[:, 1].min() - NOSE_ABOVE_MOUTH_WIDTHS * width and \
                 abs(nose[0] - lips[:, 0].mean()) < width:
             if dark is not None:
                 misfit, lips = _fit_layout(rest, model_marks, yaw_range_deg, dark)
