@@ -151,7 +151,7 @@ def test_the_marks_are_painted_where_the_rig_sees_the_first_frame(surface_config
     np.testing.assert_allclose(cos, truth_cos, atol=2e-3)
     # Nothing of the lips lies between a mark and a view's centre as the take starts, nor
     # in more than half of the rehearsal's frames.
-    from lipphys.synth.scene import segments_blocked
+    from lipphys.core.geometry import segments_blocked
 
     step = SurfaceSubject.REHEARSAL_STEP
     hidden = []

@@ -228,3 +228,43 @@ def similarity_fit(source, target):
     R = U @ D @ Vt
     s = (S * np.diag(D)).sum() / (sc**2).sum()
     return R, s, mean_t - s * mean_s @ R.T
+
+
+def segments_blocked(origin, targets, triangles, end_gap_mm=0.3):
+    """Whether the segment from ``origin`` to each target crosses any triangle.
+
+    Moller-Trumbore, vectorized over targets and triangles. Hits within ``end_gap_mm`` of the
+    target are ignored (a surface point is not hidden by its own surface).
+
+    Parameters
+    ----------
+    origin : (3,) ndarray
+    targets : (M, 3) ndarray
+    triangles : (F, 3, 3) ndarray
+
+    Returns
+    -------
+    (M,) bool ndarray
+    """
+    o = np.asarray(origin, dtype=float)
+    d = np.asarray(targets, dtype=float) - o  # (M, 3), segment parameter s in (0, 1)
+    length = np.linalg.norm(d, axis=1)
+    a, b, c = triangles[:, 0], triangles[:, 1], triangles[:, 2]
+    e1, e2 = b - a, c - a  # (F, 3)
+    tvec = o - a  # (F, 3)
+    q = np.cross(tvec, e1)  # (F, 3)
+    # The (M, F) products written out per component: the same arithmetic as cross products
+    # and 3-term sums over (M, F, 3) arrays, without the large temporaries.
+    dx, dy, dz = (d[:, k, None] for k in range(3))
+    p0 = dy * e2[:, 2] - dz * e2[:, 1]
+    p1 = dz * e2[:, 0] - dx * e2[:, 2]
+    p2 = dx * e2[:, 1] - dy * e2[:, 0]
+    det = p0 * e1[:, 0] + p1 * e1[:, 1] + p2 * e1[:, 2]
+    ok = np.abs(det) > 1e-12
+    inv = np.where(ok, 1.0 / np.where(ok, det, 1.0), 0.0)
+    u = (p0 * tvec[:, 0] + p1 * tvec[:, 1] + p2 * tvec[:, 2]) * inv
+    v = (dx * q[:, 0] + dy * q[:, 1] + dz * q[:, 2]) * inv
+    s = (q[:, 0] * e2[:, 0] + q[:, 1] * e2[:, 1] + q[:, 2] * e2[:, 2])[None] * inv
+    s_max = 1.0 - end_gap_mm / length[:, None]
+    hit = ok & (u >= 0) & (v >= 0) & (u + v <= 1) & (s > 1e-9) & (s < s_max)
+    return hit.any(axis=1)

@@ -5,8 +5,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from lipphys.core.geometry import segments_blocked
 from lipphys.core.rng import stage_rng
-from lipphys.synth.scene import build_rig, segments_blocked, visibility
+from lipphys.synth.scene import build_rig, visibility
 from lipphys.synth.speaker import simulate
 from lipphys.synth.surfaces import LipGeometry
 

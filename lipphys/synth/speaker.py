@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from lipphys.core.geometry import segments_blocked
 from lipphys.core.marks import N_POINTS
 from lipphys.model import mesh
 from lipphys.synth import subject
@@ -409,8 +410,6 @@ class SurfaceSubject:
         jaw_pivot : (3,) ndarray
         protrusion_mm : float
         """
-        from lipphys.synth.scene import segments_blocked  # scene imports this module
-
         checked = np.arange(0, len(articulation), self.REHEARSAL_STEP)
         filmed = [self.filmed(articulation[k], head_R[k], head_t[k], jaw_pivot, protrusion_mm)
                   for k in checked]
