@@ -7,7 +7,8 @@ the pixel of X in the mirror is ``K (R H X + t)`` -- a camera with rotation ``R 
 (``A = I - 2 n n^T``, det -1, left-handed). Flipping the image left-right
 (``u -> W - 1 - u``) makes it an ordinary right-handed camera, the *flipped virtual camera*
 ``K_f = K`` with ``c_x -> W - 1 - c_x``, ``R_f = D R A``, ``t_f = D (R b + t)``, where
-``D = diag(-1, 1, 1)`` and ``b = 2 d n``.
+``D = diag(-1, 1, 1)`` and ``b = 2 d n``. Whether a segment to a point crosses a surface
+(``segments_blocked``) says whether a view sees it.
 """
 
 from __future__ import annotations
