@@ -132,7 +132,7 @@ def test_the_highest_lip_dot_does_not_pass_for_the_nose(lip):
     """The strongest candidate is the highest upper-lip dot, and a spot of shading lies just
     below it, where that mark's dot could be: taking the lip dot for the nose, the layout
     fits the other lip dots and the spot well. The nose is the dot far above the mouth (as
-    on a face, ``NOSE_ABOVE_MOUTH_WIDTHS``), not a lip dot a few pixels above the rest."""
+    on a face, ``NOSE_ABOVE_MOUTH_SPREADS``), not a lip dot a few pixels above the rest."""
     marks = lip.nodes[lip.markers]
     place = np.column_stack([marks[:, 0], -marks[:, 1]]) * 100 + [640, 360]
     dots = place + np.random.default_rng(5).normal(scale=1.0, size=place.shape)

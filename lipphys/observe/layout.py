@@ -30,12 +30,15 @@ MISSING_SIGMA = 3.0
 #: Top-hat discs, in dot diameters, with which the first frame is labelled (the best layout
 #: fit wins): a whole dot must fit, but the mouth corner must stay apart from a dot on it.
 LABEL_TOPHAT_PER_DIAMETER = (1.2, 1.4, 1.6)
-#: How far above the highest lip mark the nose's dot must lie, a fraction of the mouth's
-#: width: the nose mark sits on the nose's tip, 0.37-0.39 widths above the lips in the
-#: configured world's first frame and at least 0.48 on the surface subject's (36 seeds,
-#: true projections). With no margin, the highest upper-lip dot could pass for the nose
-#: while the lips' layout fitted the rest, each upper-lip mark a dot along.
-NOSE_ABOVE_MOUTH_WIDTHS = 0.15
+#: How far above the lips' median height the nose's dot must lie, in interquartile ranges
+#: of the lip marks' x (the mouth's spread, which a lip mark put on a stray spot far out
+#: hardly changes). The nose mark sits on the nose's tip, above the median by at least 1.10
+#: spreads on the surface subject's first frames (68 seeds) and 1.24-1.33 in the configured
+#: world's (8 seeds), where the highest lip dot stands at most 0.40 and 0.60 above it (true
+#: projections): halfway between. Above every lip mark alone is not enough: the highest
+#: upper-lip dot passed for the nose while the layout fitted the rest, each upper-lip mark
+#: a dot along.
+NOSE_ABOVE_MOUTH_SPREADS = 0.85
 
 
 def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_misfit=False,
@@ -48,9 +51,9 @@ def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_m
     alternated; the best fit wins. Extra candidates (shading, the mouth opening's edges) are
     simply left unassigned; with ``darkness``, a mark whose dot is not among the candidates
     takes its place in the fitted layout (``_fit_layout``). The nose is the strongest
-    candidate that sits where a nose can be: above the fitted mouth by
-    ``NOSE_ABOVE_MOUTH_WIDTHS`` of its width and within its width of the mouth's centre
-    line.
+    candidate that sits where a nose can be: above the fitted mouth, by
+    ``NOSE_ABOVE_MOUTH_SPREADS`` of its spread above its median height, and within its
+    width of the mouth's centre line.
 
     Parameters
     ----------
@@ -86,8 +89,10 @@ def label_dots(dots, model_marks, yaw_range_deg=45.0, max_residual=0.2, return_m
         # unfound would let its own dot pass for the nose.
         misfit, lips = _fit_layout(rest, model_marks, yaw_range_deg, dark, allow_missing=False)
         width = np.ptp(lips[:, 0])
+        spread = np.subtract(*np.percentile(lips[:, 0], [75, 25]))
         if misfit <= max_residual and \
-                nose[1] < lips[:, 1].min() - NOSE_ABOVE_MOUTH_WIDTHS * width and \
+                nose[1] < lips[:, 1].min() and \
+                nose[1] < np.median(lips[:, 1]) - NOSE_ABOVE_MOUTH_SPREADS * spread and \
                 abs(nose[0] - lips[:, 0].mean()) < width:
             if dark is not None:
                 misfit, lips = _fit_layout(rest, model_marks, yaw_range_deg, dark)
