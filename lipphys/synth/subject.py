@@ -370,7 +370,8 @@ class PaintRules:
         for i in np.flatnonzero(blocked(out)):
             grid, seen, dist = self._places(out[i:i + 1], unit, reach_mm, margin)
             grid, seen, dist = grid[0], seen[0], dist[0]
-            others = lip_surface(np.delete(out, i, 0)[:, 0], np.delete(out, i, 0)[:, 1], self.a)
+            rest = np.delete(out, i, 0)
+            others = lip_surface(rest[:, 0], rest[:, 1], self.a)
             pts = lip_surface(grid[:, 0], grid[:, 1], self.a)
             apart = (np.linalg.norm(pts[:, None] - others[None], axis=2)
                      >= self.min_spacing_mm).all(axis=1)
