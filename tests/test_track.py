@@ -2,7 +2,7 @@ import numpy as np
 from helpers import dot_image
 
 from lipphys.observe import track
-from lipphys.observe.status import OK, REACQUIRED
+from lipphys.observe.status import LOST, OK, REACQUIRED
 
 
 def test_tracking_follows_subpixel_path_and_flags_disappearance(config):
@@ -241,7 +241,7 @@ def test_tracks_are_the_dots_centres_although_their_looks_are_cut_off_centre(con
             cv2.line(frames[t], *bar, 60, 2, cv2.LINE_AA, shift=4)  # sub-pixel, as it moves
     cfg = config["observe"]["track"]
     views = [track.ViewImages(frames, 640, v)[0] for v in range(2)]
-    start, _, template_at = track.first_frame_marks(views, 640, cfg, marks)
+    start, _, template_at, _ = track.first_frame_marks(views, 640, cfg, marks)
     out = track.track_footage(frames, 640, cfg, marks)
     np.testing.assert_array_equal(out["uv"][0], start.transpose(1, 0, 2))
     assert (template_at[:, q, 1] - true[0, q, :, 1] > 0.3).all()  # pulled down
@@ -254,6 +254,30 @@ def test_tracks_are_the_dots_centres_although_their_looks_are_cut_off_centre(con
     assert err.mean() < 0.5 * unshifted.mean(), (err.mean(), unshifted.mean())
     others = np.delete(np.arange(len(marks) + 1), q)
     assert np.linalg.norm(out["uv"][:, others] - true[:, others], axis=-1).max() < 0.5
+
+
+def test_a_mark_the_first_frames_views_disagree_on_is_flagged_there(config, lip, monkeypatch):
+    """Where the two views still disagree on a mark's label in the first frame, one label is
+    wrong and which is not known: ``track_footage`` keeps neither there (lost, NaN, both
+    views) and tracks the mark on; nothing else changes."""
+    marks = lip.nodes[lip.markers]
+    frames, _ = _two_view_clip(marks)
+    cfg = config["observe"]["track"]
+    plain = track.track_footage(frames, 640, cfg, marks)
+    labelled = track.first_frame_marks
+
+    def disagreeing(*args, **kwargs):
+        start, sizes, template_at, disagree = labelled(*args, **kwargs)
+        assert not disagree.any()
+        return start, sizes, template_at, np.isin(np.arange(len(disagree)), [3, 16])
+
+    monkeypatch.setattr(track, "first_frame_marks", disagreeing)
+    out = track.track_footage(frames, 640, cfg, marks)
+    assert (out["status"][0, [3, 16]] == LOST).all() and np.isnan(out["uv"][0, [3, 16]]).all()
+    keep = np.ones(out["uv"].shape[:2], bool)
+    keep[0, [3, 16]] = False
+    np.testing.assert_array_equal(out["uv"][keep], plain["uv"][keep])
+    np.testing.assert_array_equal(out["status"][keep], plain["status"][keep])
 
 
 def test_measurements_centred_on_the_ratio_look_lie_nearer_the_rendered_dots(pipeline, config,
@@ -277,8 +301,8 @@ def test_measurements_centred_on_the_ratio_look_lie_nearer_the_rendered_dots(pip
         lip.nodes[lip.markers]
     cams = load_json(results / "observe" / "cameras.json")
     views = [track.ViewImages(frames, split, v)[0] for v in range(2)]
-    start, sizes, template_at = track.first_frame_marks(views, split, cfg, marks, cams,
-                                                        config["observe"]["triangulate"]
+    start, sizes, template_at, _ = track.first_frame_marks(views, split, cfg, marks, cams,
+                                                           config["observe"]["triangulate"]
                                                         ["max_gap_mm"])
     rms, bias = {}, {}
     for how in ("centred", "plain"):

@@ -187,7 +187,8 @@ def agree_labels(start, candidates, cameras, max_gap_mm, diameter_px, radius_px,
     mark may sit on another's dot); an agreeing mark's dot is its own. The ways taken mend
     as many marks as can be, each dot for one mark, at the least total move
     (``_mend_most``): a mark's cheap way may take the dot that another mark's only way needs.
-    A mark that no way mends keeps its labels (the triangulation then flags it).
+    A mark that no way mends keeps its labels (``track_footage`` flags it lost in the first
+    frame, in both views).
 
     Parameters
     ----------

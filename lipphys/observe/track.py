@@ -709,6 +709,9 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
         top-hat (``ink_map``) that the tracker measures every frame on, which a dark line or
         shadow beside the dot pulls off ``start``; the tracks are shifted by
         ``start - template_at`` once tracked.
+    disagree : (17,) bool ndarray
+        Marks whose two views still disagree after mending (``most_agreeing``): one of the
+        two labels is wrong, and which is not known (none without the cameras).
 
     Raises
     ------
@@ -743,6 +746,7 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
         maps.append(view_maps)
     if cameras is None:
         pick, start = (0, 0), np.stack([tries[v][0][1] for v in range(2)])
+        disagree = np.zeros(N_POINTS, bool)
     else:
         pick, start, moved, disagree = most_agreeing(
             tries, cameras, model_marks, max_gap_mm, cfg["max_layout_px"],
@@ -760,7 +764,7 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
         log.info("%s view: ink dots about %.1f px across", VIEWS[v], diameter)
         template_at[v] = refine_centres(maps[v][pick[v]][1], start[v],
                                         REACH_RADIUS_PER_DIAMETER * diameter)
-    return start, np.array([maps[v][pick[v]][0] for v in range(2)]), template_at
+    return start, np.array([maps[v][pick[v]][0] for v in range(2)]), template_at, disagree
 
 
 #: What the worker processes of ``track_footage`` track, set before they fork (the frames
@@ -801,7 +805,7 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
         ``uv (T, 17, 2, 2)``, ``score (T, 17, 2)``, ``status (T, 17, 2)``.
     """
     global _job
-    start, sizes, template_at = first_frame_marks(
+    start, sizes, template_at, disagree = first_frame_marks(
         [ViewImages(frames, split, v)[0] for v in range(2)], split, cfg, model_marks, cameras,
         max_gap_mm)
     _job = (frames, split, cfg, model_marks, start, template_at, sizes, progress)
@@ -816,6 +820,10 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
     uv, score, status = (np.stack(a, axis=2) for a in zip(*views, strict=True))
     # The tracks are in the coordinates of the looks, cut around ``template_at``.
     uv += (start - template_at).transpose(1, 0, 2)[None]
+    # Where the first frame's two views disagree on a mark, one of its labels is wrong:
+    # neither is kept (the mark is tracked on, and its later frames are checked as any).
+    status[0, disagree] = LOST
+    uv[0, disagree] = np.nan
     apply_corrections(uv, status, corrections)
     return {"uv": uv, "score": score, "status": status,
             "views": np.array(VIEWS), "split": np.int64(split)}
