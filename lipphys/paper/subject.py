@@ -68,7 +68,8 @@ def subject_summary(truth, model_nodes, marker_nodes):
 
 def fig_subject(frame, truth, model_nodes, scale_mm, path):
     """The independent subject: a frame of its footage (both views), its lips' own surface
-    (front view, every triangle) with the ink marks, and the model's mesh at the subject's
+    (front view, the triangles from the outer border to where the lips meet, corners
+    included) with the ink marks, and the model's mesh at the subject's
     scale beside it, the same millimetres.
 
     Parameters
@@ -95,16 +96,20 @@ def fig_subject(frame, truth, model_nodes, scale_mm, path):
     surface = np.asarray(truth["surface_head"][0])
     marks = np.asarray(truth["marks_head"][0])
     model_mm = np.asarray(model_nodes)[:mesh.N_LIP_NODES] * np.asarray(scale_mm, float)
-    panels = [(surface, np.asarray(truth["surface_faces"]), marks,
-               f"the true lips: {len(surface)} vertices, {len(truth['surface_faces'])} "
-               "triangles"),
-              (model_mm, lip_faces(), None,
+    faces = np.asarray(truth["surface_faces"])
+    # The true lips' front: from the outer border to where the lips meet (tau up to 0.75),
+    # the corners included, where the marks at the mouth's ends sit.
+    outer = (np.asarray(truth["surface_params"])[:, 1][faces] <= 0.75).all(axis=1)
+    model_faces = lip_faces()
+    panels = [(surface, faces[outer], marks,
+               f"the true lips: {len(surface)} vertices, {len(faces)} triangles"),
+              (model_mm, model_faces[model_mm[:, 2][model_faces].mean(axis=1)
+                                     > np.median(model_mm[:, 2])], None,
                f"the model: {len(model_nodes)} nodes, {mesh.N_FACES} faces (lip ring)")]
     lim = np.abs(np.concatenate([surface, model_mm])[:, :2]).max(axis=0) * 1.08
-    for k, (pts, faces, dots, title) in enumerate(panels):
+    for k, (pts, front, dots, title) in enumerate(panels):
         ax = fig.add_subplot(grid[k + 1])
-        front = pts[:, 2][faces].mean(axis=1) > np.median(pts[:, 2])  # the lips' front half
-        ax.triplot(Triangulation(pts[:, 0], pts[:, 1], faces[front]), lw=0.25, color="#555")
+        ax.triplot(Triangulation(pts[:, 0], pts[:, 1], front), lw=0.25, color="#555")
         if dots is not None:
             ax.plot(dots[:, 0], dots[:, 1], "o", ms=4, color="#1f3c88", label="ink marks")
             ax.legend(fontsize=7, loc="lower right")
