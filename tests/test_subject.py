@@ -138,15 +138,15 @@ def test_the_marks_are_painted_where_the_rig_sees_the_first_frame(surface_config
     filmed = lips.filmed(art[0], R[0], tr[0], np.asarray(sp["jaw_pivot_mm"], float),
                          sp["protrusion_mm"])
     np.testing.assert_allclose(filmed(t["mark_params"]), t["markers"][0], atol=1e-9)
-    views = subject.FilmedViews(filmed, rig_view_centres(*build_rig(surface_config["rig"])),
-                                R[0][:, 2])
+    rig_centres = rig_view_centres(*build_rig(surface_config["rig"]))
+    views = subject.FilmedViews(filmed, rig_centres, R[0][:, 2])
     cos = views.cosines(t["mark_params"])
     assert cos.min() >= np.cos(np.radians(sp["mark_view_deg"] + 0.5)), \
         np.degrees(np.arccos(cos.min(axis=1))).round(1)
     # The same normals as the truth's marks carry (their two neighbours' cross product).
     n_world = t["mark_normals_head"][0] @ R[0].T
     q = filmed(t["mark_params"])
-    to = rig_view_centres(*build_rig(surface_config["rig"]))[None] - q[:, None]
+    to = rig_centres[None] - q[:, None]
     truth_cos = (n_world[:, None] * to).sum(-1) / np.linalg.norm(to, axis=-1)
     np.testing.assert_allclose(cos, truth_cos, atol=2e-3)
     # Nothing of the lips lies between a mark and a view's centre as the take starts, nor
@@ -159,7 +159,7 @@ def test_the_marks_are_painted_where_the_rig_sees_the_first_frame(surface_config
         world = t["surface_head"][f] @ t["head_R"][f].T + t["head_t"][f]
         tri = world[t["surface_faces"]]
         hidden.append([segments_blocked(c, t["markers"][f], tri)
-                       for c in rig_view_centres(*build_rig(surface_config["rig"]))])
+                       for c in rig_centres])
     hidden = np.array(hidden)
     assert not hidden[0].any(), np.argwhere(hidden[0])
     assert hidden.mean(axis=0).max() <= SurfaceSubject.MAX_HIDDEN_SHARE, hidden.mean(axis=0)

@@ -288,8 +288,7 @@ def simulate(model_nodes, marker_nodes, cfg, rng, view_centres=None):
         if view_centres is None:
             raise ValueError("the surface subject's ink marks are painted where the rig's "
                              "views see them: pass view_centres (filmed_performance does)")
-        lips = SurfaceSubject(marker_nodes, cfg, rng)
-        rest, lower, front = lips.rest, lips.lower, lips.front
+        lips = SurfaceSubject(marker_nodes, cfg, rng)  # its points are set once painted
     else:
         rest = subject_lips(model_nodes, cfg["scale_mm"], cfg["shape_amplitude_mm"], rng)
         rest -= rest[:mesh.N_LIP_NODES].mean(axis=0) * np.array([1, 1, 0])
@@ -325,8 +324,8 @@ def simulate(model_nodes, marker_nodes, cfg, rng, view_centres=None):
 class SurfaceSubject:
     """The independent high-resolution subject (``lipphys.synth.subject``) at rest, with the
     points the truth carries: the surface's own vertices, the model nodes' corresponding
-    points, and once ``paint`` has placed them the ink marks and two neighbours of each mark
-    for its normal.
+    points, the ink marks and two neighbours of each mark for its normal, once ``paint`` has
+    placed the marks.
 
     Everything the seed draws for the subject is drawn here, in the order it always was
     (anatomy, the painter's hand, the shape field), so the performance's own draws follow
@@ -363,7 +362,6 @@ class SurfaceSubject:
         surface = surface + self.field(surface)
         self.offset = surface[:len(self.grid)].mean(axis=0) * np.array([1, 1, 0])
         self.half_width = np.abs(surface[:len(self.grid), 0] - self.offset[0]).max()
-        self._set(fixed, np.zeros((0, 2)))
 
     def rest_at(self, params):
         """The rest lips (shape field and centring included) at ``params`` (..., 2), (..., 3)
@@ -371,9 +369,10 @@ class SurfaceSubject:
         p = subject.lip_surface(params[..., 0], params[..., 1], self.a)
         return p + self.field(p.reshape(-1, 3)).reshape(p.shape) - self.offset
 
-    def _set(self, fixed, marks):
+    def _set(self, marks):
         eps = self.NEIGHBOUR_STEP
-        params = np.concatenate([fixed, marks, marks + [eps, 0], marks + [0, eps]])
+        params = np.concatenate([self.grid, self.nodes, marks, marks + [eps, 0],
+                                 marks + [0, eps]])
         self.rest = self.rest_at(params)
         self.lower, self.front = subject.surface_weights(params, self.a)
         sizes = np.cumsum([0, len(self.grid), len(self.nodes)] + [len(marks)] * 3)
@@ -426,7 +425,7 @@ class SurfaceSubject:
         marks = subject.mark_params(self.marker_nodes, self.jitter, self.a,
                                     self.cfg["min_mark_spacing_mm"], views,
                                     self.cfg["mark_view_deg"], blocked=blocked)
-        self._set(np.concatenate([self.grid, self.nodes]), marks)
+        self._set(marks)
 
 
 def split_surface(out, extra):
