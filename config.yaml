@@ -100,6 +100,9 @@ observe:
                              # the farthest a frame-0 label moves for the views to agree)
     min_separation_px: 5     # two tracks closer than this are one mark: the weaker yields
     max_dot_offset: 1.5      # px; a match farther than this from any detected ink dot is lost
+    max_stretch_gap_mm: 2.2  # mm; rays through one ink dot pass no farther apart than it is
+                             # wide (render.dot_diameter_mm): a stretch of one view's track
+                             # whose rays pass farther from the other's (median) is flagged
     max_flow_px: 25          # px/frame; optical flow beyond this is a jump, not lip motion
     dot_contrast: 25         # grey levels an ink dot is darker than its surroundings
     max_line_ratio: 0.5      # a peak on a dark line at least this dark (relative) is no dot

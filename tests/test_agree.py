@@ -2,7 +2,14 @@ import numpy as np
 import pytest
 from helpers import cam_dict, two_cameras
 
-from lipphys.observe.agree import agree_labels, layout_residual_mm, most_agreeing, ray_gaps
+from lipphys.observe.agree import (
+    agree_labels,
+    disagreeing_stretches,
+    layout_residual_mm,
+    most_agreeing,
+    ray_gaps,
+    stretch_starts,
+)
 
 RADIUS_PX, TAKEN_PX, MAX_GAP_MM, DIAMETER_PX = 30.0, 5.0, 0.5, 7.0
 
@@ -241,3 +248,56 @@ def test_labels_of_no_layout_of_the_marks_are_refused_and_a_layout_with_slips_is
     with pytest.raises(ValueError, match=r"do not fit the marker layout: .* mm \(RMS\) .* mm "
                                          r"from each other"):
         check_layout_fit(cams, shuffled, model)
+
+
+def moving_tracks(rng, n_frames=40):
+    """The rig, both views' tracks (T, 17, 2, 2) of the marks moving about with a tenth of a
+    pixel of noise, and the marks (T, 17, 3)."""
+    c1, c2, cams = rig()
+    X = lip_marks()[None] + np.sin(np.arange(n_frames) / 6.0)[:, None, None] * [1.5, 2.0, 1.0]
+    uv = np.stack([np.stack([c.project(x)[0] for x in X]) for c in (c1, c2)], axis=2)
+    return cams, uv + rng.normal(scale=0.1, size=uv.shape), X
+
+
+def test_a_stretch_begins_where_its_measurements_do():
+    measured = np.array([[1, 0], [1, 1], [0, 1], [1, 1], [1, 0]], bool)
+    np.testing.assert_array_equal(stretch_starts(measured),
+                                  [[0, -1], [0, 1], [-1, 1], [3, 1], [3, -1]])
+
+
+def test_a_stretch_found_again_on_another_marks_dot_is_flagged_and_nothing_else(rng):
+    cams, uv, X = moving_tracks(rng)
+    measured = np.ones(uv.shape[:3], bool)
+    # The direct view loses mark 3 in frames 10-14 and finds it again on mark 11's dot (the
+    # other lip) for frames 15-24; then the mark is lost and found right from frame 28.
+    measured[10:15, 3, 0] = measured[25:28, 3, 0] = False
+    uv[~measured] = np.nan
+    uv[15:25, 3, 0] = uv[15:25, 11, 0]
+    gap = ray_gaps(cams, uv[15:25, 3, 0], uv[15:25, 3, 1])[0]
+    assert gap.min() > 2.2  # the slip is off the epipolar line
+    flagged = disagreeing_stretches(uv, measured, cams, 2.2)
+    expected = np.zeros_like(measured)
+    expected[15:25, 3, 0] = True
+    np.testing.assert_array_equal(flagged, expected)
+
+
+def test_two_stretches_that_disagree_from_the_first_frame_are_both_flagged(rng):
+    cams, uv, X = moving_tracks(rng)
+    measured = np.ones(uv.shape[:3], bool)
+    uv[:, 3, 1] = uv[:, 11, 1]  # the mirror's mark 3 is mark 11's dot all along
+    flagged = disagreeing_stretches(uv, measured, cams, 2.2)
+    assert flagged[:, 3].all() and flagged.sum() == 2 * len(uv)
+
+
+def test_a_slip_along_the_epipolar_line_is_not_seen_by_the_rays(rng):
+    cams, uv, X = moving_tracks(rng)
+    c1, c2, _ = rig()
+    measured = np.ones(uv.shape[:3], bool)
+    measured[10:15, 3, 0] = False
+    uv[~measured] = np.nan
+    # A dot on mark 3's mirror ray, nearer the mirror camera by 8 mm: along the epipolar line.
+    ray = X[15:25, 3] - c2.centre
+    along = c2.centre + (1 - 8.0 / np.linalg.norm(ray, axis=1, keepdims=True)) * ray
+    uv[15:25, 3, 0] = c1.project(along)[0]
+    assert np.linalg.norm(uv[15:25, 3, 0] - uv[0, 3, 0], axis=1).min() > 10  # px: a slip
+    assert not disagreeing_stretches(uv, measured, cams, 2.2).any()

@@ -201,7 +201,7 @@ properties:
       track:
         type: object
         additionalProperties: false
-        required: [template_radius, reacquire_radius, flow_window, min_score, recent_min_score, max_jump_px, max_layout_px, min_separation_px, max_dot_offset, max_flow_px, dot_contrast, max_line_ratio, first_line_ratio]
+        required: [template_radius, reacquire_radius, flow_window, min_score, recent_min_score, max_jump_px, max_layout_px, min_separation_px, max_dot_offset, max_stretch_gap_mm, max_flow_px, dot_contrast, max_line_ratio, first_line_ratio]
         properties:
           template_radius: {description: "template half-size [px]", type: integer, minimum: 2, maximum: 50}
           reacquire_radius: {description: "search half-size for a lost mark [px]", type: number, minimum: 1, maximum: 300}
@@ -212,6 +212,7 @@ properties:
           max_layout_px: {description: "largest distance of a lip mark from where its lip's affine motion since the first frame puts it; in the first frame, the farthest a label moves to make the two views agree [px]", type: number, exclusiveMinimum: 0}
           min_separation_px: {description: "tracks closer than this are one mark [px]", type: number, minimum: 0}
           max_dot_offset: {description: "largest distance of a match from a detected ink dot [px]", type: number, exclusiveMinimum: 0}
+          max_stretch_gap_mm: {description: "largest median distance between the two views' rays over a stretch of a track, the ink dots' diameter [mm]; a stretch beyond it is on another dot and flagged", type: number, exclusiveMinimum: 0}
           max_flow_px: {description: "largest plausible optical-flow step of a mark [px per frame]", type: number, exclusiveMinimum: 0}
           dot_contrast: {description: "ink darker than surroundings by [grey levels]", type: number, exclusiveMinimum: 0, maximum: 255}
           first_line_ratio: {description: "the first frame's candidate dots (labelled by the marker layout) through which a dark line runs at least this dark, relative to the peak, are left out (knots of shading on the closed mouth's line) [fraction; 1 = off]", type: number, exclusiveMinimum: 0, maximum: 1}

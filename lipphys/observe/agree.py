@@ -288,3 +288,73 @@ def _mend_most(ways):
 
     search(0, frozenset(), 0, 0.0, {})
     return best[1]
+
+
+def stretch_starts(measured):
+    """The frame at which each measured point's unbroken stretch of measurements began.
+
+    Parameters
+    ----------
+    measured : (T, ...) bool ndarray
+        Whether each point is measured in each frame (a track's ``GOOD`` statuses).
+
+    Returns
+    -------
+    (T, ...) int ndarray
+        -1 where not measured.
+    """
+    measured = np.asarray(measured, bool)
+    begins = measured.copy()
+    begins[1:] &= ~measured[:-1]
+    frame = np.arange(len(measured)).reshape((-1,) + (1,) * (measured.ndim - 1))
+    return np.where(measured, np.maximum.accumulate(np.where(begins, frame, -1), axis=0), -1)
+
+
+def disagreeing_stretches(uv, measured, cameras, max_gap_mm):
+    """Stretches of a track that the other view's track of the same mark does not bear out.
+
+    A mark lost in one view is found again on a dot its look fits, which may be another
+    mark's (all ink dots look alike, and a neighbour lost too leaves its dot free). The rays
+    through one ink dot in the two views pass no farther apart than the dot is wide,
+    wherever on it each view's centre lies; a stretch (an unbroken run of measurements,
+    ``stretch_starts``) whose rays pass, over the frames both views measure the mark, farther
+    apart than that in the median is on another dot. Of two stretches that disagree, the
+    other view's, measured over more frames the rays agree on, is borne out in its median
+    and kept: the one found again lately gives way, not the one tracked all along. Where
+    the rig's epipolar lines run along a slip (a dot along the image rows), the rays cannot
+    see it.
+
+    Parameters
+    ----------
+    uv : (T, P, 2, 2) ndarray
+        The tracks (``track_footage``: view 0 direct, view 1 flipped mirror).
+    measured : (T, P, 2) bool ndarray
+    cameras : dict
+        ``cameras.json``.
+    max_gap_mm : float
+        The ink dots' diameter.
+
+    Returns
+    -------
+    (T, P, 2) bool ndarray
+        The measurements of the stretches that disagree.
+    """
+    from scipy import ndimage
+
+    measured = np.asarray(measured, bool)
+    T, P = measured.shape[:2]
+    both = measured.all(axis=2)
+    gap = ray_gaps(cameras, uv[:, :, 0].reshape(-1, 2), uv[:, :, 1].reshape(-1, 2))[0]
+    gap = gap.reshape(T, P)
+    starts = stretch_starts(measured)
+    out = np.zeros_like(measured)
+    for v in range(2):
+        # One label per stretch: its first frame and its mark; 0 where unmeasured.
+        label = np.where(measured[:, :, v], starts[:, :, v] * P + np.arange(P) + 1, 0)
+        compared = np.where(both, label, 0)
+        ids = np.unique(compared[compared > 0])
+        if not len(ids):
+            continue
+        median_gap = np.asarray(ndimage.median(gap, compared, ids), float).reshape(-1)
+        out[:, :, v] = np.isin(label, ids[median_gap > max_gap_mm])
+    return out

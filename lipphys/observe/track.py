@@ -26,7 +26,7 @@ import numpy as np
 from lipphys.core.marks import N_POINTS, VIEWS
 from lipphys.core.procs import worker_pool
 from lipphys.core.video import split_view
-from lipphys.observe.agree import check_layout_fit, most_agreeing
+from lipphys.observe.agree import check_layout_fit, disagreeing_stretches, most_agreeing
 from lipphys.observe.corrections import apply_corrections
 from lipphys.observe.dots import (
     CENTRE_TOPHAT_PER_DIAMETER,
@@ -48,7 +48,7 @@ from lipphys.observe.layout import (
     layout_misfit,
     motion_neighbours,
 )
-from lipphys.observe.status import JUMP, LOST, OK, REACQUIRED
+from lipphys.observe.status import GOOD, JUMP, LOST, OK, REACQUIRED
 
 log = logging.getLogger("lipphys")
 
@@ -792,7 +792,9 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
         Called with the view and the frame index.
     cameras : dict, optional
         The rig (``cameras.json``): the first frame's labels of the two views must agree
-        (``first_frame_marks``).
+        (``first_frame_marks``), and a stretch of one view's track that the other view's
+        does not bear out (``disagreeing_stretches``, at ``max_stretch_gap_mm``) is flagged
+        an implausible jump.
     max_gap_mm : float
         How far apart the rays through a mark's two dots may pass.
     workers : int
@@ -824,6 +826,15 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
     # neither is kept (the mark is tracked on, and its later frames are checked as any).
     status[0, disagree] = LOST
     uv[0, disagree] = np.nan
+    if cameras is not None:
+        # A stretch found again on another mark's dot, which the other view does not bear out.
+        stray = disagreeing_stretches(uv, np.isin(status, GOOD), cameras,
+                                      cfg["max_stretch_gap_mm"])
+        if stray.any():
+            log.info("%d measurements in stretches the other view does not bear out flagged",
+                     int(stray.sum()))
+        status[stray] = JUMP
+        uv[stray] = np.nan
     apply_corrections(uv, status, corrections)
     return {"uv": uv, "score": score, "status": status,
             "views": np.array(VIEWS), "split": np.int64(split)}
