@@ -65,6 +65,9 @@ render:
     - [[300.0, 300.0, 500.0], 0.75]
     - [[-400.0, 100.0, 400.0], 0.45]
     - [[0.0, -200.0, 300.0], 0.2]
+  light_size_deg: 10.0       # angle each light subtends (a lamp's diffuser at arm's length):
+                             # the shadows' penumbra widens with it
+  shadow_cell_mm: 1.0        # cell of the shadow maps (lipphys.synth.shadows)
   skin_texture_contrast: 0.04  # relative deviation of the skin's albedo (blotches, mottle)
   lip_texture_contrast: 0.10   # relative depth of the vermilion's grooves (lip prints)
   blur_sigma_px: 0.7

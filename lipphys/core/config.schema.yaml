@@ -144,7 +144,7 @@ properties:
     description: Image formation.
     type: object
     additionalProperties: false
-    required: [dot_diameter_mm, occluder_radius_mm, mirror_reflectance, lights, skin_texture_contrast, lip_texture_contrast, blur_sigma_px, noise_sigma, video_quality, calibration_supersample]
+    required: [dot_diameter_mm, occluder_radius_mm, mirror_reflectance, lights, light_size_deg, shadow_cell_mm, skin_texture_contrast, lip_texture_contrast, blur_sigma_px, noise_sigma, video_quality, calibration_supersample]
     properties:
       dot_diameter_mm: {description: "ink dot diameter [mm]", type: number, exclusiveMinimum: 0, maximum: 10}
       occluder_radius_mm: {description: "radius of the teeth/tongue occluders [mm]", type: number, exclusiveMinimum: 0, maximum: 10}
@@ -160,6 +160,8 @@ properties:
           prefixItems:
             - {type: array, items: {type: number}, minItems: 3, maxItems: 3}
             - {type: number, minimum: 0}
+      light_size_deg: {description: "angle each light subtends, which sets how soft the shadows are [deg]", type: number, exclusiveMinimum: 0, maximum: 60}
+      shadow_cell_mm: {description: "cell of the shadow maps the lights cast on the face [mm]", type: number, minimum: 0.25, maximum: 5}
       skin_texture_contrast: {description: "relative standard deviation of the skin's procedural albedo (blotches of a few mm, a sub-mm mottle) [fraction, 0 = plain]", type: number, minimum: 0, maximum: 0.3}
       lip_texture_contrast: {description: "relative depth of the vermilion's procedural grooves, about 1 mm apart (lip prints) [fraction, 0 = plain]", type: number, minimum: 0, maximum: 0.5}
       blur_sigma_px: {description: "Gaussian optical blur [px], 0 = off", type: number, minimum: 0, maximum: 10}

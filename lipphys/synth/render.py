@@ -19,6 +19,7 @@ from lipphys.core.marks import N_LIP_MARKS, N_POINTS
 from lipphys.core.rng import stage_rng
 from lipphys.model import mesh
 from lipphys.synth.scene import mirror_polygon
+from lipphys.synth.shadows import SceneShadows
 from lipphys.synth.surfaces import (
     DOT_SIDES,
     LipGeometry,
@@ -40,6 +41,8 @@ TEETH_RGB = (236, 232, 214)
 WALL_RGB = (96, 104, 112)
 #: Near and far planes of every view [mm]: the face is 0.3-1 m from the camera and the mirror.
 CLIPPING_RANGE_MM = (50.0, 3000.0)
+#: The face's Lambert coefficients (the shadows take the lights' diffuse shares out of them).
+MATERIAL = dict(diffuse=0.85, ambient=0.18)
 #: Where unused occluders wait, head coordinates [mm]: beyond the far plane of every view,
 #: so that they are clipped before they are rasterized.
 PARKED_MM = (0.0, 0.0, -10000.0)
@@ -282,16 +285,25 @@ class SpeakerScene:
                                    (N_LIP_MARKS, 1))
         self._lip_faces = np.asarray(geometry.faces)
         self._skin_faces = np.asarray(geometry.skin_faces())
+        # The lips, the face and the nose cast shadows on each other and on the ink; the
+        # renderer multiplies each vertex's colour (``shade``) into its texture.
+        self.shadows = SceneShadows(
+            [(rest, self._lip_faces), (geometry.skin(rest), self._skin_faces),
+             (nose, nose_faces)], cfg["lights"], cfg["light_size_deg"],
+            cfg["shadow_cell_mm"], **MATERIAL)
+        for part in (self.lips, self.skin, self.nose):
+            part.point_data["shade"] = np.full((part.n_points, 3), 255, np.uint8)
+        self.dots.point_data["shade"] = np.tile(np.array(INK_RGB, np.uint8),
+                                                (self.dots.n_points, 1))
 
     def actors(self):
-        spec = dict(smooth_shading=True, specular=0.25, specular_power=18, diffuse=0.85,
-                    ambient=0.18)
+        spec = dict(smooth_shading=True, specular=0.25, specular_power=18, **MATERIAL)
 
         def rgb(c):
             return [v / 255 for v in c]
 
         def textured(name):
-            return dict(texture=self.textures[name], **spec)
+            return dict(texture=self.textures[name], scalars="shade", rgb=True, **spec)
 
         # The lips are pushed back a hair in depth so that the dots lying on them always win.
         return [
@@ -299,7 +311,8 @@ class SpeakerScene:
             (self.skin, textured("skin")),
             (self.nose, textured("skin")),
             (self.cavity, dict(color=rgb(CAVITY_RGB), ambient=0.3, diffuse=0.5)),
-            (self.dots, dict(color=rgb(INK_RGB), ambient=0.3, diffuse=0.6, specular=0.1)),
+            (self.dots, dict(scalars="shade", rgb=True, ambient=0.3, diffuse=0.6,
+                             specular=0.1)),
             (self.occluders, dict(color=rgb(TEETH_RGB), **spec)),
         ]
 
@@ -358,6 +371,22 @@ class SpeakerScene:
         if shading:
             self.occluders.point_data.active_normals = self.occ_normals @ head_R.T
         self.occluders_in_use = np.repeat(occluded, len(self.occ_template))
+        if shading:
+            self._shade(head_R, np.repeat(dot_n, DOT_SIDES + 1, axis=0) @ head_R.T)
+
+    def _shade(self, head_R, dot_normals):
+        """Each vertex's share of its light that the shadows leave it (``shade``), for the
+        posed surfaces and the ink dots lying on them."""
+        parts = (self.lips, self.skin, self.nose)
+        points = [np.asarray(p.points, float) for p in parts]
+        normals = [np.asarray(p.point_data.active_normals, float) for p in parts]
+        factor = self.shadows.shading(
+            points, np.concatenate(points + [np.asarray(self.dots.points, float)]),
+            np.concatenate(normals + [dot_normals]))
+        ends = np.cumsum([len(p) for p in points])
+        for part, f in zip(parts + (self.dots,), np.split(factor, ends), strict=True):
+            colour = INK_RGB if part is self.dots else (255, 255, 255)
+            part.point_data["shade"] = np.rint(f[:, None] * colour).astype(np.uint8)
 
 
 def scene_points(scene):
