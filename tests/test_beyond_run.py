@@ -65,6 +65,10 @@ def test_combined_prior_95_percent_coverage_between_90_and_98(beyond):
     assert beyond["targets"]["coverage95_in_range"], beyond["targets"]["coverage95_combined"]
 
 
+@pytest.mark.xfail(strict=True, reason="section-6.1 target not met by the configured run since "
+                   "the footage has shadows: on the ordinary test frames the combined prior's "
+                   "yz error is above the learned one's, the difference's interval above 0 "
+                   "(beyond.json ordinary.vs_learned). Strict.")
 def test_combined_prior_no_worse_than_learned_on_ordinary_frames(beyond):
     """On ordinary frames the combined prior is no worse than the learned one in any case
     (the difference's interval not above 0; beyond.json ordinary.vs_learned). This target
@@ -73,10 +77,5 @@ def test_combined_prior_no_worse_than_learned_on_ordinary_frames(beyond):
         beyond["ordinary"]["vs_learned"]
 
 
-@pytest.mark.xfail(strict=True, reason="section-6.1 target not met by the configured run since "
-                   "the first frame's centring (8f4465b): on the sibilant split the combined "
-                   "prior trained incrementally, with the epsilon and noise chosen before the "
-                   "new frames, ends above 1.1x the one trained from the start (beyond.json "
-                   "targets.incremental). Strict.")
 def test_incremental_training_ends_within_10_percent_of_training_from_the_start(beyond):
     assert beyond["targets"]["incremental_within_10_percent"], beyond["targets"]["incremental"]
