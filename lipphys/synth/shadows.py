@@ -13,7 +13,6 @@ renderer multiplies into the vertex's colour.
 
 from __future__ import annotations
 
-import cv2
 import numpy as np
 import scipy.sparse as sp
 
