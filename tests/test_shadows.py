@@ -129,8 +129,9 @@ def test_a_scene_is_shadowed_by_its_lights_only_and_a_dark_light_casts_none():
     normals = np.tile([0.0, 0, 1], (len(floor), 1))
     below = np.linalg.norm(floor[:, :2], axis=1) < 2.0
     lit = SceneShadows([(floor, floor_faces), (plate, plate_faces)],
-                       [([0.0, 0.0, 500.0], 0.8), ([500.0, 0.0, 0.0], 0.0)], 5.0, CELL, 0.2,
-                       0.8)
-    f = lit.shading([floor, plate], floor, normals)
+                       [([0.0, 0.0, 500.0], 0.8), ([500.0, 0.0, 0.0], 0.0)], 5.0, CELL)
+    seen = lit.visibility([floor, plate], floor, normals)
+    assert seen.shape == (1, len(floor))
+    f = lit.shading(normals, seen, 0.2, 0.8)
     np.testing.assert_allclose(f[below], 0.2 / (0.2 + 0.8 * 0.8), atol=1e-9)
     assert (f[np.linalg.norm(floor[:, :2], axis=1) > 8.0] == 1.0).all()

@@ -43,6 +43,8 @@ WALL_RGB = (96, 104, 112)
 CLIPPING_RANGE_MM = (50.0, 3000.0)
 #: The face's Lambert coefficients (the shadows take the lights' diffuse shares out of them).
 MATERIAL = dict(diffuse=0.85, ambient=0.18)
+#: The ink's (matte, darker).
+DOT_MATERIAL = dict(diffuse=0.6, ambient=0.3)
 #: Where unused occluders wait, head coordinates [mm]: beyond the far plane of every view,
 #: so that they are clipped before they are rasterized.
 PARKED_MM = (0.0, 0.0, -10000.0)
@@ -290,7 +292,7 @@ class SpeakerScene:
         self.shadows = SceneShadows(
             [(rest, self._lip_faces), (geometry.skin(rest), self._skin_faces),
              (nose, nose_faces)], cfg["lights"], cfg["light_size_deg"],
-            cfg["shadow_cell_mm"], **MATERIAL)
+            cfg["shadow_cell_mm"])
         for part in (self.lips, self.skin, self.nose):
             part.point_data["shade"] = np.full((part.n_points, 3), 255, np.uint8)
         self.dots.point_data["shade"] = np.tile(np.array(INK_RGB, np.uint8),
@@ -311,8 +313,7 @@ class SpeakerScene:
             (self.skin, textured("skin")),
             (self.nose, textured("skin")),
             (self.cavity, dict(color=rgb(CAVITY_RGB), ambient=0.3, diffuse=0.5)),
-            (self.dots, dict(scalars="shade", rgb=True, ambient=0.3, diffuse=0.6,
-                             specular=0.1)),
+            (self.dots, dict(scalars="shade", rgb=True, specular=0.1, **DOT_MATERIAL)),
             (self.occluders, dict(color=rgb(TEETH_RGB), **spec)),
         ]
 
@@ -372,21 +373,25 @@ class SpeakerScene:
             self.occluders.point_data.active_normals = self.occ_normals @ head_R.T
         self.occluders_in_use = np.repeat(occluded, len(self.occ_template))
         if shading:
-            self._shade(head_R, np.repeat(dot_n, DOT_SIDES + 1, axis=0) @ head_R.T)
+            self._shade(np.repeat(dot_n, DOT_SIDES + 1, axis=0) @ head_R.T)
 
-    def _shade(self, head_R, dot_normals):
+    def _shade(self, dot_normals):
         """Each vertex's share of its light that the shadows leave it (``shade``), for the
-        posed surfaces and the ink dots lying on them."""
+        posed surfaces and the ink dots lying on them (their own material)."""
         parts = (self.lips, self.skin, self.nose)
         points = [np.asarray(p.points, float) for p in parts]
-        normals = [np.asarray(p.point_data.active_normals, float) for p in parts]
-        factor = self.shadows.shading(
-            points, np.concatenate(points + [np.asarray(self.dots.points, float)]),
-            np.concatenate(normals + [dot_normals]))
-        ends = np.cumsum([len(p) for p in points])
-        for part, f in zip(parts + (self.dots,), np.split(factor, ends), strict=True):
-            colour = INK_RGB if part is self.dots else (255, 255, 255)
-            part.point_data["shade"] = np.rint(f[:, None] * colour).astype(np.uint8)
+        normals = np.concatenate([np.asarray(p.point_data.active_normals, float)
+                                  for p in parts] + [dot_normals])
+        seen = self.shadows.visibility(
+            points, np.concatenate(points + [np.asarray(self.dots.points, float)]), normals)
+        n = sum(len(p) for p in points)
+        skin = self.shadows.shading(normals[:n], seen[:, :n], **MATERIAL)
+        for part, f in zip(parts, np.split(skin, np.cumsum([len(p) for p in points[:-1]])),
+                           strict=True):
+            part.point_data["shade"] = np.rint(np.repeat(255.0 * f[:, None], 3, axis=1)
+                                               ).astype(np.uint8)
+        ink = self.shadows.shading(normals[n:], seen[:, n:], **DOT_MATERIAL)
+        self.dots.point_data["shade"] = np.rint(ink[:, None] * INK_RGB).astype(np.uint8)
 
 
 def scene_points(scene):

@@ -235,12 +235,10 @@ class SceneShadows:
         The angle each light subtends (``render.light_size_deg``).
     cell_mm : float
         The shadow maps' cell (``render.shadow_cell_mm``).
-    ambient, diffuse : float
-        The surfaces' Lambert coefficients.
     """
 
-    def __init__(self, rest_meshes, lights, light_size_deg, cell_mm, ambient, diffuse):
-        self.cell_mm, self.ambient, self.diffuse = float(cell_mm), float(ambient), float(diffuse)
+    def __init__(self, rest_meshes, lights, light_size_deg, cell_mm):
+        self.cell_mm = float(cell_mm)
         self.samplers = [surface_samples(p, f, self.cell_mm / SAMPLES_PER_CELL)
                          for p, f in rest_meshes]
         lit = [(np.asarray(p, float), float(i)) for p, i in lights if float(i) > 0]
@@ -248,8 +246,8 @@ class SceneShadows:
         self.intensity = np.array([i for _, i in lit])
         self.light_radius_rad = 0.5 * np.deg2rad(float(light_size_deg))
 
-    def shading(self, meshes, receivers, normals):
-        """How much of its unshadowed shading each receiver keeps (``shadow_shading``).
+    def visibility(self, meshes, receivers, normals):
+        """The fraction of each light each receiver sees (``light_visibility``), (L, N).
 
         Parameters
         ----------
@@ -258,17 +256,17 @@ class SceneShadows:
         receivers : (N, 3) ndarray
         normals : (N, 3) ndarray
             Unit normals of the receivers.
-
-        Returns
-        -------
-        (N,) ndarray
         """
         # Each coordinate a sparse product of its own: rows, and no dense BLAS call.
         occluders = np.stack([np.concatenate([S @ np.asarray(p, float)[:, k] for S, p in
                                               zip(self.samplers, meshes, strict=True)])
                               for k in range(3)])
-        visibility = np.stack([
+        return np.stack([
             light_visibility(receivers, normals, occluders, toward, self.cell_mm,
-                             self.light_radius_rad, MAX_BLOCKER_MM) for toward in self.toward])
-        return shadow_shading(normals, visibility, self.toward, self.intensity, self.ambient,
-                              self.diffuse)
+                             self.light_radius_rad, MAX_BLOCKER_MM) for toward in self.toward
+        ]).reshape(len(self.toward), len(receivers))
+
+    def shading(self, normals, visibility, ambient, diffuse):
+        """``shadow_shading`` of receivers of one material under these lights, (N,)."""
+        return shadow_shading(normals, visibility, self.toward, self.intensity, ambient,
+                              diffuse)
