@@ -2,7 +2,7 @@ import numpy as np
 from helpers import dot_image
 
 from lipphys.observe import track
-from lipphys.observe.status import LOST, OK, REACQUIRED
+from lipphys.observe.status import GOOD, JUMP, LOST, OK, REACQUIRED
 
 
 def test_tracking_follows_subpixel_path_and_flags_disappearance(config):
@@ -276,6 +276,40 @@ def test_a_mark_the_first_frames_views_disagree_on_is_flagged_there(config, lip,
     assert (out["status"][0, [3, 16]] == LOST).all() and np.isnan(out["uv"][0, [3, 16]]).all()
     keep = np.ones(out["uv"].shape[:2], bool)
     keep[0, [3, 16]] = False
+    np.testing.assert_array_equal(out["uv"][keep], plain["uv"][keep])
+    np.testing.assert_array_equal(out["status"][keep], plain["status"][keep])
+
+
+def test_stretches_the_other_view_does_not_bear_out_are_flagged(config, lip, monkeypatch):
+    """With the rig's cameras, ``track_footage`` asks ``disagreeing_stretches`` which
+    measurements the other view does not bear out (given every measured point, the cameras
+    and ``max_stretch_gap_mm``) and flags exactly those: an implausible jump, NaN; nothing
+    else changes."""
+    marks = lip.nodes[lip.markers]
+    frames, _ = _two_view_clip(marks)
+    cfg = config["observe"]["track"]
+    plain = track.track_footage(frames, 640, cfg, marks)
+    labelled = track.first_frame_marks
+    # The clip's two views are of no real rig: the first frame is labelled as without one.
+    monkeypatch.setattr(track, "first_frame_marks",
+                        lambda views, split, cfg, model_marks, *rig: labelled(views, split, cfg,
+                                                                             model_marks))
+    asked = {}
+
+    def stray(uv, measured, cameras, max_gap_mm):
+        asked.update(measured=measured.copy(), cameras=cameras, max_gap_mm=max_gap_mm)
+        out = np.zeros_like(measured)
+        out[10:20, 5, 1] = True
+        return out
+
+    monkeypatch.setattr(track, "disagreeing_stretches", stray)
+    rig = {"direct": "a camera", "mirror_flipped": "another"}
+    out = track.track_footage(frames, 640, cfg, marks, cameras=rig, max_gap_mm=0.5)
+    assert asked["cameras"] is rig and asked["max_gap_mm"] == cfg["max_stretch_gap_mm"]
+    np.testing.assert_array_equal(asked["measured"], np.isin(plain["status"], GOOD))
+    assert (out["status"][10:20, 5, 1] == JUMP).all() and np.isnan(out["uv"][10:20, 5, 1]).all()
+    keep = np.ones(out["status"].shape, bool)
+    keep[10:20, 5, 1] = False
     np.testing.assert_array_equal(out["uv"][keep], plain["uv"][keep])
     np.testing.assert_array_equal(out["status"][keep], plain["status"][keep])
 
