@@ -169,15 +169,14 @@ def light_visibility(receivers, normals, occluders, toward_light, cell_mm, light
     taps = sunflower_taps()
 
     def above_plane(at, radius):
-        """How far the map stands above the tangent planes of the receivers ``at`` at each
-        tap of a disc of ``radius`` (N, K)."""
+        """How far the map stands above the tangent planes of the receivers ``at`` (an
+        index or a slice) at each tap of a disc of ``radius`` (N, K)."""
         du, dv = radius[:, None] * taps[:, 0], radius[:, None] * taps[:, 1]  # (N, K) mm
         cell = ((rec[at, :1] + du / cell_mm).astype(np.int32) * shape[1]
                 + (rec[at, 1:2] + dv / cell_mm).astype(np.int32))
         return height[cell] - (rec[at, 2:] + du * slope[at, :1] + dv * slope[at, 1:])
 
-    everyone = np.arange(len(rec))
-    search = above_plane(everyone, np.full(len(rec), widest))
+    search = above_plane(slice(None), np.full(len(rec), widest))
     blocked = search > bias[:, None]
     # Nothing stands above the plane anywhere within the widest penumbra: fully lit.
     shaded = np.flatnonzero(blocked.any(axis=1))
