@@ -210,6 +210,31 @@ def test_marks_that_cannot_be_spaced_or_seen_say_which(lip, view_dirs):
         subject.mark_params(lip.markers, jitter, a, 0.0, apart, 50.0)
 
 
+def test_a_mark_carried_to_another_marks_site_is_refused_and_a_crowded_one_is_not(lip,
+                                                                                  view_dirs):
+    """A corner mark moved along the lip onto the upper lip's site (here: painted where mark
+    12 is) is, to anyone who reads the marker layout, mark 12's: refused, naming it. Within
+    the spacing rule's reach of its own site it is not (there the rule itself moved it)."""
+    rng = stage_rng(1, "speaker")
+    a = subject.anatomy(rng, 1.0)
+    site = subject.node_params()[lip.markers]
+    marks = subject.mark_params(lip.markers, subject.mark_jitter(rng, a, 16), a, 4.4,
+                                view_dirs, 60.0)
+    assert not subject.PaintRules(a, site, 4.4, subject.RestViews(a, view_dirs),
+                                  60.0).nearer_another_site(marks).any()
+    carried = marks.copy()
+    carried[0] = marks[12]
+    own = np.linalg.norm(subject.lip_surface(*carried[0], a)
+                         - subject.lip_surface(*site[0], a))
+    rules = subject.PaintRules(a, site, 0.0, subject.RestViews(a, view_dirs), 60.0)
+    np.testing.assert_array_equal(np.flatnonzero(rules.nearer_another_site(carried)), [0])
+    with pytest.raises(ValueError, match=r"ink marks \[0\] could only be painted .* nearer "
+                                         r"another mark's site"):
+        rules.check(carried)
+    roomy = subject.PaintRules(a, site, own + 0.1, subject.RestViews(a, view_dirs), 60.0)
+    assert not roomy.nearer_another_site(carried).any()
+
+
 def test_the_surface_subject_needs_the_views_its_marks_are_painted_for(surface_config, lip):
     with pytest.raises(ValueError, match="view_centres"):
         simulate(lip.nodes, lip.markers, surface_config["speaker"],

@@ -406,6 +406,26 @@ class PaintRules:
         if on_site.any():
             raise ValueError(f"ink marks {np.flatnonzero(on_site).tolist()} cannot be kept "
                              f"{MIN_SITE_OFFSET_MM} mm off their marker sites")
+        strayed = self.nearer_another_site(marks)
+        if strayed.any():
+            raise ValueError(f"ink marks {np.flatnonzero(strayed).tolist()} could only be "
+                             f"painted where both views see them nearer another mark's site "
+                             f"than their own, more than {self.min_spacing_mm} mm from "
+                             f"their own (to anyone who knows the marker layout, that other "
+                             f"mark's): check the rig (rig.azimuth_deg, rig.mirror) and "
+                             f"speaker.mark_view_deg")
+
+    def nearer_another_site(self, marks):
+        """Whether each mark has strayed to another mark's site, (M,) bool: it lies nearer
+        that site than its own, and farther from its own than the spacing rule can push it
+        (``min_spacing_mm``). A person paints a mark near its site; where the model's sites
+        crowd (the corners) the spacing rule moves a mark toward a neighbour's site, but a
+        mark moved along the lip past another site to where both views see it (a corner
+        mark carried onto the upper lip) is, in the layout, that other mark's."""
+        pts = lip_surface(marks[:, 0], marks[:, 1], self.a)
+        dist = np.linalg.norm(pts[:, None] - self.sites[None], axis=2)
+        own = dist[np.arange(len(marks)), np.arange(len(marks))]
+        return (dist.argmin(axis=1) != np.arange(len(marks))) & (own > self.min_spacing_mm)
 
 
 def surface_normals(params, a, step=1e-4):
