@@ -4,6 +4,7 @@ from helpers import cam_dict, two_cameras
 
 from lipphys.observe.agree import (
     agree_labels,
+    disagreeing_pairs,
     disagreeing_stretches,
     layout_residual_mm,
     most_agreeing,
@@ -301,3 +302,34 @@ def test_a_slip_along_the_epipolar_line_is_not_seen_by_the_rays(rng):
     uv[15:25, 3, 0] = c1.project(along)[0]
     assert np.linalg.norm(uv[15:25, 3, 0] - uv[0, 3, 0], axis=1).min() > 10  # px: a slip
     assert not disagreeing_stretches(uv, measured, cams, 2.2).any()
+
+
+def test_frames_whose_two_measurements_the_rays_do_not_join_are_the_pairs_flagged(rng):
+    """A direct-view measurement 3 px off its dot across the epipolar line (frames 30-32,
+    mark 7) parts the rays by more than the triangulation's ``max_gap_mm``: those frames of
+    that mark, and nothing else, disagree. The same shift along the epipolar line (mark 9,
+    frames 20-22), or a frame measured in one view only, does not."""
+    cams, uv, X = moving_tracks(rng)
+    c1, c2, _ = rig()
+    measured = np.ones(uv.shape[:3], bool)
+    assert not disagreeing_pairs(uv, measured, cams, MAX_GAP_MM).any()
+
+    def epipolar_dir(t, q):
+        """Unit direction of the mirror point's epipolar line in the direct view."""
+        ray = X[t, q] - c2.centre
+        ends = c1.project(np.stack([c2.centre + 0.9 * ray, c2.centre + 1.1 * ray]))[0]
+        d = ends[1] - ends[0]
+        return d / np.linalg.norm(d)
+
+    for t in range(30, 33):
+        d = epipolar_dir(t, 7)
+        uv[t, 7, 0] += 3.0 * np.array([-d[1], d[0]])
+    for t in range(20, 23):
+        uv[t, 9, 0] += 3.0 * epipolar_dir(t, 9)
+    measured[35, 2, 1] = False
+    uv[35, 2, 1] = np.nan
+    uv[35, 2, 0] += [5.0, 5.0]
+    flagged = disagreeing_pairs(uv, measured, cams, MAX_GAP_MM)
+    expected = np.zeros(uv.shape[:2], bool)
+    expected[30:33, 7] = True
+    np.testing.assert_array_equal(flagged, expected)

@@ -241,7 +241,7 @@ def test_tracks_are_the_dots_centres_although_their_looks_are_cut_off_centre(con
             cv2.line(frames[t], *bar, 60, 2, cv2.LINE_AA, shift=4)  # sub-pixel, as it moves
     cfg = config["observe"]["track"]
     views = [track.ViewImages(frames, 640, v)[0] for v in range(2)]
-    start, _, template_at, _ = track.first_frame_marks(views, 640, cfg, marks)
+    start, _, template_at, _, _ = track.first_frame_marks(views, 640, cfg, marks)
     out = track.track_footage(frames, 640, cfg, marks)
     np.testing.assert_array_equal(out["uv"][0], start.transpose(1, 0, 2))
     assert (template_at[:, q, 1] - true[0, q, :, 1] > 0.3).all()  # pulled down
@@ -267,9 +267,10 @@ def test_a_mark_the_first_frames_views_disagree_on_is_flagged_there(config, lip,
     labelled = track.first_frame_marks
 
     def disagreeing(*args, **kwargs):
-        start, sizes, template_at, disagree = labelled(*args, **kwargs)
+        start, sizes, template_at, disagree, undotted = labelled(*args, **kwargs)
         assert not disagree.any()
-        return start, sizes, template_at, np.isin(np.arange(len(disagree)), [3, 16])
+        return (start, sizes, template_at, np.isin(np.arange(len(disagree)), [3, 16]),
+                undotted)
 
     monkeypatch.setattr(track, "first_frame_marks", disagreeing)
     out = track.track_footage(frames, 640, cfg, marks)
@@ -283,10 +284,14 @@ def test_a_mark_the_first_frames_views_disagree_on_is_flagged_there(config, lip,
 def test_stretches_the_other_view_does_not_bear_out_are_flagged(config, lip, monkeypatch):
     """With the rig's cameras, ``track_footage`` asks ``disagreeing_stretches`` which
     measurements the other view does not bear out (given every measured point, the cameras
-    and ``max_stretch_gap_mm``) and flags exactly those: an implausible jump, NaN; nothing
-    else changes."""
+    and ``max_stretch_gap_mm``) and flags exactly those: an implausible jump, NaN. It then
+    asks ``disagreeing_pairs`` (given what is still measured, the cameras and
+    ``max_gap_mm``) which frames' two measurements the rays do not join, and flags those in
+    both views (views disagree, NaN); nothing else changes."""
+    from lipphys.observe.status import DISAGREE
+
     marks = lip.nodes[lip.markers]
-    frames, _ = _two_view_clip(marks)
+    frames, _ = _two_view_clip(marks, n_frames=40)
     cfg = config["observe"]["track"]
     plain = track.track_footage(frames, 640, cfg, marks)
     labelled = track.first_frame_marks
@@ -302,14 +307,28 @@ def test_stretches_the_other_view_does_not_bear_out_are_flagged(config, lip, mon
         out[10:20, 5, 1] = True
         return out
 
+    def apart(uv, measured, cameras, max_gap_mm):
+        asked.update(pairs_measured=measured.copy(), pairs_cameras=cameras,
+                     pairs_gap=max_gap_mm, pairs_uv=uv.copy())
+        out = np.zeros(measured.shape[:2], bool)
+        out[30:33, 2] = True
+        return out
+
     monkeypatch.setattr(track, "disagreeing_stretches", stray)
+    monkeypatch.setattr(track, "disagreeing_pairs", apart)
     rig = {"direct": "a camera", "mirror_flipped": "another"}
     out = track.track_footage(frames, 640, cfg, marks, cameras=rig, max_gap_mm=0.5)
     assert asked["cameras"] is rig and asked["max_gap_mm"] == cfg["max_stretch_gap_mm"]
     np.testing.assert_array_equal(asked["measured"], np.isin(plain["status"], GOOD))
+    assert asked["pairs_cameras"] is rig and asked["pairs_gap"] == 0.5
+    still = np.isin(plain["status"], GOOD)
+    still[10:20, 5, 1] = False
+    np.testing.assert_array_equal(asked["pairs_measured"], still)
+    assert np.isnan(asked["pairs_uv"][10:20, 5, 1]).all()
     assert (out["status"][10:20, 5, 1] == JUMP).all() and np.isnan(out["uv"][10:20, 5, 1]).all()
+    assert (out["status"][30:33, 2] == DISAGREE).all() and np.isnan(out["uv"][30:33, 2]).all()
     keep = np.ones(out["status"].shape, bool)
-    keep[10:20, 5, 1] = False
+    keep[10:20, 5, 1] = keep[30:33, 2] = False
     np.testing.assert_array_equal(out["uv"][keep], plain["uv"][keep])
     np.testing.assert_array_equal(out["status"][keep], plain["status"][keep])
 
@@ -335,7 +354,7 @@ def test_measurements_centred_on_the_ratio_look_lie_nearer_the_rendered_dots(pip
         lip.nodes[lip.markers]
     cams = load_json(results / "observe" / "cameras.json")
     views = [track.ViewImages(frames, split, v)[0] for v in range(2)]
-    start, sizes, template_at, _ = track.first_frame_marks(views, split, cfg, marks, cams,
+    start, sizes, template_at, _, _ = track.first_frame_marks(views, split, cfg, marks, cams,
                                                            config["observe"]["triangulate"]
                                                         ["max_gap_mm"])
     rms, bias = {}, {}
@@ -355,3 +374,32 @@ def test_measurements_centred_on_the_ratio_look_lie_nearer_the_rendered_dots(pip
         bias[how] = np.sqrt(np.nanmean(np.sum(np.nanmean(e, axis=1) ** 2, -1)))
     assert rms["centred"] < rms["plain"], rms
     assert bias["centred"] < 0.9 * bias["plain"], bias
+
+
+def test_a_mark_labelled_on_a_dark_line_for_want_of_its_dot_is_lost_not_tracked(config, lip):
+    """Mark 12's dot is missing from the direct view (a faint dot in the lips' shade), and a
+    dark line (the mouth's) runs through its place in the layout: the first frame labels it
+    there, on no dot. ``first_frame_marks`` says so (``undotted``) and ``track_footage``
+    flags it lost in every frame of that view, never measured; its mirror view and every
+    other mark are tracked on their dots."""
+    import cv2
+
+    marks = lip.nodes[lip.markers]
+    frames, true = _two_view_clip(marks)
+    q = 12
+    for t in range(len(frames)):
+        u, y = true[t, q, 0]
+        cv2.circle(frames[t], (int(round(u)), int(round(y))), 6, 200, -1)  # no dot
+        bar = [(int(round((u + du) * 16)), int(round(y * 16))) for du in (-15, 15)]
+        cv2.line(frames[t], *bar, 70, 3, cv2.LINE_AA, shift=4)
+    cfg = config["observe"]["track"]
+    views = [track.ViewImages(frames, 640, v)[0] for v in range(2)]
+    start, _, _, _, undotted = track.first_frame_marks(views, 640, cfg, marks)
+    np.testing.assert_array_equal(np.argwhere(undotted), [[0, q]])
+    assert np.linalg.norm(start[0, q] - true[0, q, 0]) < 3.0  # labelled at its place
+    out = track.track_footage(frames, 640, cfg, marks)
+    assert (out["status"][:, q, 0] == LOST).all() and np.isnan(out["uv"][:, q, 0]).all()
+    keep = np.ones(out["uv"].shape[1:3], bool)
+    keep[q, 0] = False
+    err = np.linalg.norm(out["uv"] - true, axis=-1)[:, keep]
+    assert np.isfinite(err).all() and err.max() < 0.5, np.round(err.max(), 2)

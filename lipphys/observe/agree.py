@@ -358,3 +358,27 @@ def disagreeing_stretches(uv, measured, cameras, max_gap_mm):
         median_gap = np.asarray(ndimage.median(gap, compared, ids), float).reshape(-1)
         out[:, :, v] = np.isin(label, ids[median_gap > max_gap_mm])
     return out
+
+
+def disagreeing_pairs(uv, measured, cameras, max_gap_mm):
+    """Frames where a mark's two measurements cannot both be on its dot: the rays through
+    them pass farther apart than ``max_gap_mm`` (the triangulation's own test,
+    ``triangulate_tracks``). Which of the two is off is not known.
+
+    Parameters
+    ----------
+    uv : (T, P, 2, 2) ndarray
+    measured : (T, P, 2) bool ndarray
+    cameras : dict
+    max_gap_mm : float
+
+    Returns
+    -------
+    (T, P) bool ndarray
+        Measured in both views, and the rays too far apart.
+    """
+    both = np.asarray(measured, bool).all(axis=2)
+    T, P = both.shape
+    gap = ray_gaps(cameras, uv[:, :, 0].reshape(-1, 2), uv[:, :, 1].reshape(-1, 2))[0]
+    with np.errstate(invalid="ignore"):
+        return both & (gap.reshape(T, P) > max_gap_mm)

@@ -26,7 +26,12 @@ import numpy as np
 from lipphys.core.marks import N_POINTS, VIEWS
 from lipphys.core.procs import worker_pool
 from lipphys.core.video import split_view
-from lipphys.observe.agree import check_layout_fit, disagreeing_stretches, most_agreeing
+from lipphys.observe.agree import (
+    check_layout_fit,
+    disagreeing_pairs,
+    disagreeing_stretches,
+    most_agreeing,
+)
 from lipphys.observe.corrections import apply_corrections
 from lipphys.observe.dots import (
     CENTRE_TOPHAT_PER_DIAMETER,
@@ -48,7 +53,7 @@ from lipphys.observe.layout import (
     layout_misfit,
     motion_neighbours,
 )
-from lipphys.observe.status import GOOD, JUMP, LOST, OK, REACQUIRED
+from lipphys.observe.status import DISAGREE, GOOD, JUMP, LOST, OK, REACQUIRED
 
 log = logging.getLogger("lipphys")
 
@@ -200,6 +205,9 @@ class ViewTracks:
         dot's centre, on which every measurement is centred; None: not centred.
     to_centre : (P, 2) ndarray or None
         From where the looks are cut (the track's coordinates) to the dot's centre.
+    undotted : (P,) bool ndarray
+        Marks whose first-frame label lies on no dot (``first_frame_marks``): lost from the
+        start and never measured (their looks are cut from no dot).
     """
 
     uv: np.ndarray
@@ -215,31 +223,38 @@ class ViewTracks:
     checked: np.ndarray
     centre_templates: list | None = None
     to_centre: np.ndarray | None = None
+    undotted: np.ndarray | None = None
 
     @classmethod
     def start(cls, n_frames, first_image, first_ink, start, radius, neighbours=None,
-              checked=None, first_ratio=None, centres=None):
-        """The state after the first frame, where every mark is at ``start``; with
-        ``first_ratio`` (the first frame's ``ink_ratio_map``) and the dots' ``centres``, its
-        measurements are centred on the dots (``centre_templates``)."""
+              checked=None, first_ratio=None, centres=None, undotted=None):
+        """The state after the first frame, where every mark is at ``start`` (the
+        ``undotted`` ones lost); with ``first_ratio`` (the first frame's ``ink_ratio_map``)
+        and the dots' ``centres``, its measurements are centred on the dots
+        (``centre_templates``)."""
         P = len(start)
+        undotted = np.zeros(P, bool) if undotted is None else np.asarray(undotted, bool)
         uv = np.full((n_frames, P, 2), np.nan)
         score = np.full((n_frames, P), np.nan)
         uv[0], score[0] = start, 1.0
+        uv[0, undotted], score[0, undotted] = np.nan, np.nan
+        status = np.zeros((n_frames, P), dtype=np.int8)
+        status[0, undotted] = LOST
         if neighbours is None:  # the four nearest in the first frame
             dist0 = np.linalg.norm(start[:, None] - start[None], axis=2)
             np.fill_diagonal(dist0, np.inf)
             neighbours = np.argsort(dist0, axis=1)[:, :4]
-        return cls(uv=uv, score=score, status=np.zeros((n_frames, P), dtype=np.int8),
+        return cls(uv=uv, score=score, status=status,
                    templates=[cut_template(first_image, p, radius) for p in start],
                    ink_templates=[cut_template(first_ink, p, radius) for p in start],
                    recent=[None] * P, last=np.array(start, dtype=float),
-                   lost=np.zeros(P, dtype=bool), seen_at=np.zeros(P, dtype=int),
+                   lost=undotted.copy(), seen_at=np.zeros(P, dtype=int),
                    neighbours=neighbours,
                    checked=np.ones(P, bool) if checked is None else np.asarray(checked, bool),
                    centre_templates=None if first_ratio is None else
                    [cut_template(first_ratio, p, radius) for p in centres],
-                   to_centre=None if first_ratio is None else np.asarray(centres) - start)
+                   to_centre=None if first_ratio is None else np.asarray(centres) - start,
+                   undotted=undotted)
 
     def reject(self, t, q, pred, seen_before):
         """Take back frame ``t``'s match of mark ``q``: lost since its previous sighting."""
@@ -316,7 +331,7 @@ def predict_lost(state, t, pred):
     (in place on ``pred``). Unchecked marks (the nose) lie outside their neighbours: they get
     the neighbours' shift only."""
     uv, seen_at = state.uv, state.seen_at
-    for p in np.flatnonzero(state.lost):
+    for p in np.flatnonzero(state.lost & ~state.undotted):
         nb = [q for q in state.neighbours[p] if np.isfinite(uv[t - 1, q]).all()
               and np.isfinite(uv[seen_at[p], q]).all()]
         if nb:
@@ -431,6 +446,7 @@ def associate(state, t, image, ink, pred, dots, cfg, ratio=None):
     off_layout = state.lost[:, None] & (np.linalg.norm(layout[:, None] - dots[None], axis=2)
                                         > cfg["max_layout_px"])
     candidate = (dist <= radius[:, None]) & ~off_layout & ~neighbours_dot(state, layout, dots)
+    candidate[state.undotted] = False
     cost = np.full(dist.shape, np.inf)
     where = np.full(dist.shape + (2,), np.nan)
     grey = np.full(dist.shape, -1.0)
@@ -457,7 +473,7 @@ def associate(state, t, image, ink, pred, dots, cfg, ratio=None):
     for p in np.flatnonzero(state.lost & (taken >= 0)):
         # A dot found again yields to another lost mark whose own look fits it better,
         # however far that mark's prediction has drifted.
-        rivals = [q for q in np.flatnonzero(state.lost) if q != p]
+        rivals = [q for q in np.flatnonzero(state.lost & ~state.undotted) if q != p]
         mine = match(image, state.templates[p], where[p, taken[p]], window)[1]
         if any(match(image, state.templates[q], where[p, taken[p]], window)[1] > mine
                for q in rivals):
@@ -569,7 +585,7 @@ def confirmed(uv, status):
 
 
 def track_view(images, start, cfg, progress=None, dot_size_px=FIRST_TOPHAT_PX, neighbours=None,
-               checked=None, centres=None):
+               checked=None, centres=None, undotted=None):
     """Track the marks of one view through a clip.
 
     The motion prediction for each frame is pyramidal Lucas-Kanade optical flow of the lip
@@ -607,6 +623,9 @@ def track_view(images, start, cfg, progress=None, dot_size_px=FIRST_TOPHAT_PX, n
         (``first_frame_marks``' ``start`` and ``template_at``): every measurement is then
         centred on the dot (``associate``), in ``start``'s coordinates (the tracks are
         shifted by ``centres - start`` afterwards, in ``track_footage``).
+    undotted : (P,) bool ndarray, optional
+        Marks whose first-frame label lies on no dot (``first_frame_marks``): flagged lost
+        in every frame (``ViewTracks.undotted``).
 
     Returns
     -------
@@ -619,7 +638,7 @@ def track_view(images, start, cfg, progress=None, dot_size_px=FIRST_TOPHAT_PX, n
     state = ViewTracks.start(len(images), images[0], ink_map(images[0], dot_size_px), start,
                              int(cfg["template_radius"]), neighbours, checked,
                              None if centres is None else ink_ratio_map(images[0], centring_px),
-                             centres)
+                             centres, undotted)
     prev8 = np.clip(images[0], 0, 255).astype(np.uint8)
     for t in range(1, len(images)):
         if progress is not None:
@@ -712,6 +731,13 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
     disagree : (17,) bool ndarray
         Marks whose two views still disagree after mending (``most_agreeing``): one of the
         two labels is wrong, and which is not known (none without the cameras).
+    undotted : (2, 17) bool ndarray
+        Labels on no dot: a dark line runs through them (``line_through`` at
+        ``max_line_ratio`` or more, the test every later frame's dots pass,
+        ``frame_dots``). A mark whose dot the first frame's candidates lack (a faint dot
+        in the lips' shade) takes its place in the fitted layout (``label_dots``), and the
+        centring then draws it onto the nearest dark line: the mouth's, along which the
+        other view's label, as wrong, agrees.
 
     Raises
     ------
@@ -759,12 +785,20 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
             log.warning("first frame: the two views still disagree on marks %s",
                         np.flatnonzero(disagree).tolist())
     template_at = np.empty_like(start)
+    undotted = np.zeros(start.shape[:2], bool)
     for v in range(2):
         diameter = tries[v][pick[v]][2]
+        size, ink = maps[v][pick[v]]
         log.info("%s view: ink dots about %.1f px across", VIEWS[v], diameter)
-        template_at[v] = refine_centres(maps[v][pick[v]][1], start[v],
-                                        REACH_RADIUS_PER_DIAMETER * diameter)
-    return start, np.array([maps[v][pick[v]][0] for v in range(2)]), template_at, disagree
+        template_at[v] = refine_centres(ink, start[v], REACH_RADIUS_PER_DIAMETER * diameter)
+        undotted[v] = line_through(ink, start[v], size / TOPHAT_PER_DIAMETER) \
+            >= cfg["max_line_ratio"]
+        if undotted[v].any():
+            log.warning("first frame, %s view: marks %s are labelled on no dot (a dark line "
+                        "runs through them): lost in every frame", VIEWS[v],
+                        np.flatnonzero(undotted[v]).tolist())
+    return (start, np.array([maps[v][pick[v]][0] for v in range(2)]), template_at, disagree,
+            undotted)
 
 
 #: What the worker processes of ``track_footage`` track, set before they fork (the frames
@@ -792,9 +826,11 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
         Called with the view and the frame index.
     cameras : dict, optional
         The rig (``cameras.json``): the first frame's labels of the two views must agree
-        (``first_frame_marks``), and a stretch of one view's track that the other view's
+        (``first_frame_marks``), a stretch of one view's track that the other view's
         does not bear out (``disagreeing_stretches``, at ``max_stretch_gap_mm``) is flagged
-        an implausible jump.
+        an implausible jump, and a frame whose two measurements of a mark the rays do not
+        join (``disagreeing_pairs``, at ``max_gap_mm``) is flagged in both views (views
+        disagree).
     max_gap_mm : float
         How far apart the rays through a mark's two dots may pass.
     workers : int
@@ -807,10 +843,10 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
         ``uv (T, 17, 2, 2)``, ``score (T, 17, 2)``, ``status (T, 17, 2)``.
     """
     global _job
-    start, sizes, template_at, disagree = first_frame_marks(
+    start, sizes, template_at, disagree, undotted = first_frame_marks(
         [ViewImages(frames, split, v)[0] for v in range(2)], split, cfg, model_marks, cameras,
         max_gap_mm)
-    _job = (frames, split, cfg, model_marks, start, template_at, sizes, progress)
+    _job = (frames, split, cfg, model_marks, start, template_at, sizes, undotted, progress)
     try:
         if workers > 1:
             with worker_pool(2) as pool:
@@ -835,6 +871,14 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
                      int(stray.sum()))
         status[stray] = JUMP
         uv[stray] = np.nan
+        # Then single frames whose two measurements the triangulation would not join: one
+        # is off its dot, and which is not known; neither is kept.
+        apart = disagreeing_pairs(uv, np.isin(status, GOOD), cameras, max_gap_mm)
+        if apart.any():
+            log.info("%d point-frames whose two views' rays pass more than %.2f mm apart "
+                     "flagged in both views", int(apart.sum()), max_gap_mm)
+        status[apart] = DISAGREE
+        uv[apart] = np.nan
     apply_corrections(uv, status, corrections)
     return {"uv": uv, "score": score, "status": status,
             "views": np.array(VIEWS), "split": np.int64(split)}
@@ -842,9 +886,9 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
 
 def _track_one_view(v):
     """``track_view`` of view ``v`` of the clip in ``_job``."""
-    frames, split, cfg, model_marks, centres, template_at, sizes, progress = _job
+    frames, split, cfg, model_marks, centres, template_at, sizes, undotted, progress = _job
     return track_view(ViewImages(frames, split, v), template_at[v], cfg,
-                      dot_size_px=int(sizes[v]), centres=centres[v],
+                      dot_size_px=int(sizes[v]), centres=centres[v], undotted=undotted[v],
                       neighbours=motion_neighbours(model_marks),
                       checked=np.arange(N_POINTS) < len(model_marks),
                       progress=(lambda t: progress(v, t)) if progress else None)
