@@ -32,6 +32,11 @@ def short_config():
     cfg["speaker"].update(n_frames=40, utterance=["rest", "a", "o", "i", "u", "f", "e", "rest"],
                           token_ms=170)
     cfg["model"].update(n_train=32)
+    # The book's figure of the surface subject (rule ``subject``) paints it for the run's
+    # seed: on this short take seed 1's painter could only put four marks nearer other
+    # marks' sites (``subject.PaintRules.nearer_another_site``) and refuses; seed 2's can.
+    # The study's two seeds are still 1 and 2.
+    cfg["seed"] = 2
     cfg["calibration"].update(n_poses=15, min_images=15)
     # The sweep's one value is the configured one: that point is the configured run itself
     # (no third chain), and the results chapter still shows the sweep's table.
