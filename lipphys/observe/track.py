@@ -200,14 +200,14 @@ class ViewTracks:
         The marks each mark moves with.
     checked : (P,) bool ndarray
         Marks whose place among their neighbours is checked every frame.
+    undotted : (P,) bool ndarray
+        Marks whose first-frame label lies on no dot (``first_frame_marks``): lost from the
+        start and never measured (their looks are cut from no dot).
     centre_templates : list of (2r+1, 2r+1) float32 ndarray or None
         Each mark's first-frame look in the ratio top-hat (``ink_ratio_map``), cut at its
         dot's centre, on which every measurement is centred; None: not centred.
     to_centre : (P, 2) ndarray or None
         From where the looks are cut (the track's coordinates) to the dot's centre.
-    undotted : (P,) bool ndarray
-        Marks whose first-frame label lies on no dot (``first_frame_marks``): lost from the
-        start and never measured (their looks are cut from no dot).
     """
 
     uv: np.ndarray
@@ -221,9 +221,9 @@ class ViewTracks:
     seen_at: np.ndarray
     neighbours: list
     checked: np.ndarray
+    undotted: np.ndarray
     centre_templates: list | None = None
     to_centre: np.ndarray | None = None
-    undotted: np.ndarray | None = None
 
     @classmethod
     def start(cls, n_frames, first_image, first_ink, start, radius, neighbours=None,
