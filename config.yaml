@@ -75,6 +75,8 @@ render:
   video_quality: 95          # Motion-JPEG quality 1..100
   calibration_supersample: 2 # samples per pixel per axis in the calibration images (a sensor
                              # integrates each pixel's area; 1 sample aliases the edges)
+  calibration_multi_samples: 4  # and the rasterizer's anti-aliasing samples on their edges
+  footage_multi_samples: 4   # the footage's (0 = none: one sample per pixel)
 
 calibration:
   inner_corners: [9, 6]    # checkerboard inner corners per row, per column (OpenCV patternSize)

@@ -3,8 +3,9 @@ calibration images.
 
 For each world (``speaker.face`` ring or anatomical, ``speaker.subject`` model or surface) it
 renders the clip with the repo's config on all cores (``lipphys.synth.film.render_frames``)
-three times, and reports each run's wall time, their median, and the window the footage is
-rendered in (whole images, or the
+three times (the anatomical worlds also without the footage's multisampling), and reports
+each run's wall time, their median, and the window the footage is rendered in (whole images,
+or the
 boxes around the face's projection, ``lipphys.synth.render.footage_boxes``); then the
 calibration images once (``render_calibration``), the whole ``film`` of the configured
 world (footage, video, sheet, scene) and its ``film_calibration`` (the
@@ -36,8 +37,11 @@ from lipphys.synth.surfaces import LipGeometry, checkerboard
 
 #: Runs per world: this machine's wall times spread by 15-50 % from run to run.
 REPEATS = 3
-WORLDS = [("ring", "model"), ("anatomical", "model"), ("ring", "surface"),
-          ("anatomical", "surface")]
+#: (face, subject, footage multisampling): None keeps the config's; the anatomical worlds
+#: also without it (the speed it would give, which the footage's accuracy pays for).
+WORLDS = [("ring", "model", None), ("anatomical", "model", None), ("ring", "surface", None),
+          ("anatomical", "surface", None), ("anatomical", "model", 0),
+          ("anatomical", "surface", 0)]
 
 
 def _window(truth, m, cfg):
@@ -56,19 +60,22 @@ def main(out="results/bench/render.json"):
     workers = os.cpu_count() or 1
     result = {"frames": base["speaker"]["n_frames"], "image_size": base["rig"]["image_size"],
               "workers": workers, "worlds": {}}
-    for face, subject in WORLDS:
+    for face, subject, samples in WORLDS:
         cfg = copy.deepcopy(base)
         cfg["speaker"].update(face=face, subject=subject)
+        if samples is not None:
+            cfg["render"]["footage_multi_samples"] = samples
+        name = f"{face}/{subject}" + ("" if samples is None else f"/multi_samples={samples}")
         truth = filmed_performance(m.nodes, m.markers, cfg["speaker"], cfg["rig"], cfg["seed"])
         seconds = []
         for _ in range(REPEATS):
             t0 = time.perf_counter()
             render_frames(truth, m.markers, cfg["rig"], cfg["render"], cfg["seed"], workers)
             seconds.append(round(time.perf_counter() - t0, 2))
-        result["worlds"][f"{face}/{subject}"] = {"frames_s": seconds,
-                                                "median_s": float(np.median(seconds)),
-                                                "window": _window(truth, m, cfg)}
-        print(face, subject, result["worlds"][f"{face}/{subject}"], flush=True)
+        result["worlds"][name] = {"frames_s": seconds, "median_s": float(np.median(seconds)),
+                                  "footage_multi_samples": cfg["render"]["footage_multi_samples"],
+                                  "window": _window(truth, m, cfg)}
+        print(name, result["worlds"][name], flush=True)
     cal = base["calibration"]
     cam, mirror = build_rig(base["rig"])
     board = checkerboard(cal["inner_corners"], cal["square_mm"])

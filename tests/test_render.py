@@ -439,3 +439,52 @@ def test_the_texture_is_fixed_to_the_rest_face(config, lip, setup):
         assert textures[0] is not textures[1]
     finally:
         renderer.close()
+
+
+@pytest.mark.parametrize("samples", [0, 4])
+def test_multisampling_is_the_configs_not_pyvistas_default(config, setup, monkeypatch, samples):
+    """The rasterizer's anti-aliasing is what the renderer is given, whatever pyvista's theme
+    would give (its default 8, or ``$PYVISTA_MULTI_SAMPLES``): the same config gives the same
+    images in any environment, and the setting takes effect (a board's edges differ)."""
+    import pyvista as pv
+
+    cam, mirror, board, poses = _board_scene(config, setup, 1, seed=3)
+    pts, faces, colours, _ = board
+    poly = mesh.to_polydata(pts @ poses[0, :3, :3].T + poses[0, :3, 3], faces)
+    poly.cell_data["rgb"] = colours
+    actors = [(poly, dict(scalars="rgb", rgb=True, ambient=0.55, diffuse=0.5, specular=0.0))]
+
+    def image(theme_samples, cfg_samples):
+        monkeypatch.setattr(pv.global_theme, "multi_samples", theme_samples)
+        r = render.TwoViewRenderer(cam, mirror, actors, config["render"],
+                                   multi_samples=cfg_samples)
+        try:
+            assert all(pl.render_window.GetMultiSamples() == cfg_samples for pl in r.plotters)
+            return r.render()
+        finally:
+            r.close()
+
+    other = 4 - samples
+    np.testing.assert_array_equal(image(2, samples), image(8, samples))
+    assert not np.array_equal(image(2, samples), image(2, other))
+
+
+def test_footage_and_calibration_images_take_their_own_multisampling(config, lip, setup,
+                                                                     monkeypatch):
+    """``render.footage_multi_samples`` reaches the footage's renderer and
+    ``render.calibration_multi_samples`` the calibration images'."""
+    truth, cam, mirror = setup
+    given = []
+    original = render.TwoViewRenderer.__init__
+
+    def spy(self, *args, multi_samples=0, **kwargs):
+        given.append(multi_samples)
+        original(self, *args, multi_samples=multi_samples, **kwargs)
+
+    monkeypatch.setattr(render.TwoViewRenderer, "__init__", spy)
+    cfg = dict(config["render"], footage_multi_samples=2, calibration_multi_samples=8,
+               calibration_supersample=1)
+    next(render.render_footage(truth, cam, mirror, cfg, lip.markers, 1, [0]))
+    _, _, board, poses = _board_scene(config, setup, 1)
+    render.render_calibration(cam, mirror, poses, board, cfg, 7)
+    assert given == [2, 8]

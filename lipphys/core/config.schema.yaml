@@ -144,7 +144,7 @@ properties:
     description: Image formation.
     type: object
     additionalProperties: false
-    required: [dot_diameter_mm, occluder_radius_mm, mirror_reflectance, lights, light_size_deg, shadow_cell_mm, skin_texture_contrast, lip_texture_contrast, blur_sigma_px, noise_sigma, video_quality, calibration_supersample]
+    required: [dot_diameter_mm, occluder_radius_mm, mirror_reflectance, lights, light_size_deg, shadow_cell_mm, skin_texture_contrast, lip_texture_contrast, blur_sigma_px, noise_sigma, video_quality, calibration_supersample, calibration_multi_samples, footage_multi_samples]
     properties:
       dot_diameter_mm: {description: "ink dot diameter [mm]", type: number, exclusiveMinimum: 0, maximum: 10}
       occluder_radius_mm: {description: "radius of the teeth/tongue occluders [mm]", type: number, exclusiveMinimum: 0, maximum: 10}
@@ -168,6 +168,8 @@ properties:
       noise_sigma: {description: "sensor noise [8-bit levels], 0 = off", type: number, minimum: 0, maximum: 50}
       video_quality: {description: "Motion-JPEG quality [1..100]", type: integer, minimum: 1, maximum: 100}
       calibration_supersample: {description: "samples per pixel along each axis for the calibration images (pixel-area integration) [count, 1 = one sample]", type: integer, minimum: 1, maximum: 4}
+      calibration_multi_samples: {description: "samples per pixel of the rasterizer's multisample anti-aliasing on the edges it draws in the calibration images, on top of the supersampling (Mesa's llvmpipe gives at most 4: 8 renders as 4) [count, 0 = none]", type: integer, enum: [0, 2, 4, 8]}
+      footage_multi_samples: {description: "the same for the footage [count, 0 = none: one sample per pixel]", type: integer, enum: [0, 2, 4, 8]}
   calibration:
     description: The calibration target and its poses.
     type: object

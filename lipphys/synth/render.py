@@ -56,8 +56,10 @@ class TwoViewRenderer:
     Each view is rendered in a window onto its camera's image -- the whole direct image and
     the columns of the mirror's outline by default, or movable boxes of a fixed size -- at
     ``supersample`` x ``supersample`` samples per pixel averaged over each pixel (a sensor
-    integrates light over a pixel's area; one sample per pixel would alias edges). Pixels
-    outside the windows show the empty wall, dimmed inside the mirror's outline.
+    integrates light over a pixel's area; one sample per pixel would alias edges), and with
+    ``multi_samples`` samples per pixel of the rasterizer's multisample anti-aliasing on the
+    edges of what it draws. Pixels outside the windows show the empty wall, dimmed inside
+    the mirror's outline.
 
     Parameters
     ----------
@@ -72,13 +74,16 @@ class TwoViewRenderer:
         The ``render`` section of the config (lights, mirror reflectance).
     supersample : int
         Samples per pixel along each axis.
+    multi_samples : int
+        Multisample anti-aliasing samples per pixel, 0 = none (Mesa's llvmpipe gives at most
+        4: a request of 8 renders as 4).
     box_sizes : ((2,), (2,)) tuple of int pairs, optional
         (width, height) of the direct and of the mirror view's movable window (see
         ``render``; ``board_boxes`` gives them); default: the fixed windows.
     """
 
     def __init__(self, camera: Camera, mirror: Mirror, actors, cfg, supersample=1,
-                 box_sizes=None):
+                 multi_samples=0, box_sizes=None):
         import pyvista as pv
 
         self.camera, self.mirror, self.cfg = camera, mirror, cfg
@@ -114,6 +119,9 @@ class TwoViewRenderer:
         for (w, h) in self.sizes:
             pl = pv.Plotter(off_screen=True, window_size=(s * w, s * h), lighting="none")
             pl.set_background([c / 255 for c in WALL_RGB])
+            # Set, not left to pyvista's theme: its default (8, or $PYVISTA_MULTI_SAMPLES)
+            # would make the images depend on the environment.
+            pl.render_window.SetMultiSamples(int(multi_samples))
             for poly_data, props, *pushed_back in actors:
                 if isinstance(props.get("texture"), np.ndarray):
                     # One texture per window: a VTK texture shared by two windows' contexts
@@ -455,7 +463,8 @@ def render_footage(truth, camera, mirror, cfg, marker_nodes, seed, frames=None, 
     scene = SpeakerScene(cfg, geometry, seed)
     boxed = geometry.anatomical if boxed is None else boxed
     sizes, boxes = footage_boxes(truth, geometry, scene, camera, mirror) if boxed else (None, None)
-    renderer = TwoViewRenderer(camera, mirror, scene.actors(), cfg, box_sizes=sizes)
+    renderer = TwoViewRenderer(camera, mirror, scene.actors(), cfg,
+                               multi_samples=cfg["footage_multi_samples"], box_sizes=sizes)
     n = len(truth["head_R"])
     try:
         for f in range(n) if frames is None else frames:
@@ -539,7 +548,8 @@ def render_calibration(camera, mirror, poses, board, cfg, seed, which=None):
     renderer = TwoViewRenderer(camera, mirror, [(poly, dict(scalars="rgb", rgb=True,
                                                             ambient=0.55, diffuse=0.5,
                                                             specular=0.0))], cfg,
-                               supersample=cfg["calibration_supersample"], box_sizes=sizes)
+                               supersample=cfg["calibration_supersample"],
+                               multi_samples=cfg["calibration_multi_samples"], box_sizes=sizes)
     out = []
     try:
         for p in which:
