@@ -267,3 +267,30 @@ def test_an_open_mouth_narrows_to_its_corners(surface_config):
     gap = lower_w - upper_w
     assert gap[from_corner < 0.5 * commissure].max() <= 0.5 + 1e-9
     assert gap[from_corner > commissure].min() == 1.0
+
+
+def test_the_books_subject_is_made_for_the_next_seed_the_painter_does_not_refuse(monkeypatch):
+    """A run that films the model's own subject does not fail because the independent
+    subject the book shows cannot be painted for its seed: the next seed that can is used,
+    and each refusal is kept with its reason; where every seed tried is refused, the error
+    names them all."""
+    from lipphys.paper import subject as book_subject
+    from lipphys.synth import occlusion
+
+    asked = []
+
+    def filmed(model_nodes, marker_nodes, speaker_cfg, rig_cfg, seed):
+        asked.append((seed, speaker_cfg["subject"], speaker_cfg["face"]))
+        if seed in (2, 3):
+            raise ValueError(f"ink marks [0] could only be painted elsewhere (seed {seed})")
+        return {"seed": seed}
+
+    monkeypatch.setattr(occlusion, "filmed_performance", filmed)
+    speaker = {"subject": "model", "face": "ring"}
+    truth, used, refused = book_subject.subject_performance(None, None, speaker, {}, 2)
+    assert truth == {"seed": 4} and used == 4
+    assert [k for k, _ in refused] == [2, 3] and "(seed 3)" in refused[1][1]
+    assert asked == [(s, "surface", "anatomical") for s in (2, 3, 4)]
+    assert book_subject.subject_performance(None, None, speaker, {}, 7)[1:] == (7, [])
+    with pytest.raises(ValueError, match=r"seeds 2-3: seed 2: .*seed 3: "):
+        book_subject.subject_performance(None, None, speaker, {}, 2, tries=2)

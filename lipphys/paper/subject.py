@@ -2,7 +2,8 @@
 ``speaker.face: anatomical``), whatever world the configured run films.
 
 The subject is made for the configured seed and speaker exactly as the ``speaker`` and
-``render`` rules would make it with those two settings; one frame of its footage is rendered,
+``render`` rules would make it with those two settings (where the painter refuses that seed,
+for the next seed it does not refuse, and the book says so); one frame of its footage is rendered,
 and its lips' own surface is drawn beside the model's mesh. ``subject_summary`` measures what
 the book quotes (how much finer the true surface is, how far its vertices and ink marks lie
 from the model's nodes); ``make_subject`` writes the figure and ``subject.json``.
@@ -20,15 +21,47 @@ from lipphys.paper.figures import _plt
 
 #: The world the figure shows.
 WORLD = {"subject": "surface", "face": "anatomical"}
+#: Seeds tried, from the configured one on, for a subject that can be filmed: the painter
+#: refuses some (2 to 4 of seeds 1-10, ``benchmarks/bench_preflight.py``), and a run that
+#: films the model's own subject must not fail for the figure's sake; ten refused in a row
+#: is something other than a seed's bad luck.
+SEED_TRIES = 10
 
 
-def subject_performance(model_nodes, marker_nodes, speaker_cfg, rig_cfg, seed):
-    """The independent subject's performance for the configured speaker and seed (dict as
-    ``lipphys.synth.occlusion.filmed_performance``)."""
+def subject_performance(model_nodes, marker_nodes, speaker_cfg, rig_cfg, seed,
+                        tries=SEED_TRIES):
+    """The independent subject's performance for the configured speaker, from the configured
+    seed on: the first seed whose subject can be filmed (the painter and the filming checks
+    of ``lipphys.synth.occlusion.filmed_performance`` refuse the others, saying why).
+
+    Returns
+    -------
+    truth : dict
+        As ``filmed_performance``.
+    used : int
+        The seed it was made for.
+    refused : list of (int, str)
+        The seeds before it and why each was refused.
+
+    Raises
+    ------
+    ValueError
+        Where none of ``tries`` seeds can be filmed, with every refusal.
+    """
     from lipphys.synth.occlusion import filmed_performance
 
-    return filmed_performance(model_nodes, marker_nodes, dict(speaker_cfg, **WORLD), rig_cfg,
-                              seed)
+    refused = []
+    for s in range(int(seed), int(seed) + int(tries)):
+        try:
+            truth = filmed_performance(model_nodes, marker_nodes, dict(speaker_cfg, **WORLD),
+                                       rig_cfg, s)
+        except ValueError as err:
+            refused.append((s, str(err)))
+            continue
+        return truth, s, refused
+    raise ValueError(f"the independent subject cannot be filmed for seeds {seed}-"
+                     f"{int(seed) + int(tries) - 1}: "
+                     + "; ".join(f"seed {k}: {why}" for k, why in refused))
 
 
 def subject_summary(truth, model_nodes, marker_nodes):
@@ -130,17 +163,21 @@ SUBJECT_FIGURES = {"fig_subject.png": "fig_subject"}
 
 def make_subject(figure_path, summary_path, model_nodes, marker_nodes, speaker_cfg, rig_cfg,
                  render_cfg, seed):
-    """Make the subject for the configured speaker and seed, render its frame 0, and write
-    the figure (``fig_subject``) and the summary (``subject_summary``, JSON)."""
+    """Make the subject for the configured speaker and seed (or the first seed after it whose
+    subject can be filmed, ``subject_performance``), render its frame 0, and write the
+    figure (``fig_subject``) and the summary (``subject_summary``, JSON, with the ``seed``
+    it was made for and the seeds ``refused`` before it, each with why)."""
     from lipphys.synth.render import render_footage
     from lipphys.synth.scene import build_rig
 
     for path in (figure_path, summary_path):
         Path(path).parent.mkdir(parents=True, exist_ok=True)
-    truth = subject_performance(model_nodes, marker_nodes, speaker_cfg, rig_cfg, seed)
+    truth, used, refused = subject_performance(model_nodes, marker_nodes, speaker_cfg, rig_cfg,
+                                               seed)
     camera, mirror = build_rig(rig_cfg)
-    frame = next(render_footage(truth, camera, mirror, render_cfg, marker_nodes, seed, [0]))
+    frame = next(render_footage(truth, camera, mirror, render_cfg, marker_nodes, used, [0]))
     fig_subject(frame, truth, model_nodes, speaker_cfg["scale_mm"], figure_path)
-    summary = subject_summary(truth, model_nodes, marker_nodes)
+    summary = dict(subject_summary(truth, model_nodes, marker_nodes), seed=used,
+                   refused=[{"seed": k, "why": why} for k, why in refused])
     save_json(summary_path, summary)
     return summary
