@@ -294,3 +294,71 @@ def test_the_books_subject_is_made_for_the_next_seed_the_painter_does_not_refuse
     assert book_subject.subject_performance(None, None, speaker, {}, 7)[1:] == (7, [])
     with pytest.raises(ValueError, match=r"seeds 2-3: seed 2: .*seed 3: "):
         book_subject.subject_performance(None, None, speaker, {}, 2, tries=2)
+
+
+def test_grid_barycentric_lands_on_the_surfaces_own_triangles():
+    """At a grid vertex's parameters the weights pick that vertex; anywhere, a field linear
+    in the grid's indices is reproduced exactly (the weights are the triangles'
+    barycentric coordinates), across the seam where the ring closes too."""
+    params, faces = subject.surface_grid()
+    idx, w = subject.grid_barycentric(params[[0, 40, 3000, len(params) - 1]])
+    np.testing.assert_allclose(w.max(axis=1), 1.0)
+    np.testing.assert_array_equal(idx[np.arange(4), w.argmax(axis=1)], [0, 40, 3000,
+                                                                        len(params) - 1])
+    rng = np.random.default_rng(3)
+    query = np.column_stack([rng.uniform(0, 2 * np.pi, 500), rng.uniform(0, 1, 500)])
+    i, j = np.divmod(np.arange(len(params)), subject.N_TAU)
+    field = 2.0 * j + 0.0 * i  # linear across the lip; around it the ring closes
+    idx, w = subject.grid_barycentric(query)
+    np.testing.assert_allclose(w.sum(axis=1), 1.0)
+    assert (w >= -1e-12).all()
+    np.testing.assert_allclose((field[idx] * w).sum(axis=1),
+                               2.0 * query[:, 1] * (subject.N_TAU - 1), atol=1e-9)
+    # Each point's three vertices are one of the surface's triangles.
+    tris = {tuple(sorted(f)) for f in faces.tolist()}
+    assert all(tuple(sorted(t)) in tris for t in idx.tolist())
+
+
+def test_the_ink_lies_on_the_lips_a_dots_width_around_each_mark(surface_config,
+                                                                surface_truth, lip):
+    """The independent subject's ink dots lie on its lips in every frame (within the grid's
+    own sag and the ink's lift; a flat disc in the tangent plane sank up to half a
+    millimetre into the lip at the corners on this seed), centred on the marks, and a dot's
+    diameter across."""
+    import pyvista as pv
+
+    from lipphys.core.marks import N_LIP_MARKS
+    from lipphys.synth.render import SpeakerScene
+    from lipphys.synth.surfaces import DECAL_LIFT_MM, DECAL_RINGS, DOT_SIDES, LipGeometry
+
+    geometry = LipGeometry(surface_truth, lip.markers)
+    render_cfg = surface_config["render"]
+    r = 0.5 * render_cfg["dot_diameter_mm"]
+    scene = SpeakerScene(render_cfg, geometry, 1)
+    n_lip = N_LIP_MARKS * (1 + DECAL_RINGS * DOT_SIDES)
+    faces = np.column_stack([np.full(len(geometry.faces), 3), geometry.faces]).ravel()
+    for f in (0, 50, 100, 149):
+        lips = geometry.lips(f)
+        marks, normals = geometry.marks(f, lips)
+        scene.set_pose(lips, np.eye(3), np.zeros(3), surface_truth["nose_head"], marks,
+                       normals, surface_truth["mouth_occluded"][f, :N_LIP_MARKS, 0])
+        ink = np.asarray(scene.dots.points)[:n_lip].reshape(N_LIP_MARKS, -1, 3)
+        # A dot's diameter across, its outer ring at the ink's radius from the mark (a little
+        # short where the corner's crease folds the lips within a dot's reach; the lift
+        # along normals that turn across the dot adds up to twice itself).
+        reach = np.linalg.norm(ink[:, -DOT_SIDES:] - ink[:, :1], axis=-1)
+        assert (reach <= r + 2 * DECAL_LIFT_MM).all() and (reach >= 0.9 * r).all()
+        assert np.median(reach) == pytest.approx(r, abs=DECAL_LIFT_MM)
+        # Centred over the mark: off it along its normal only (by the grid's sag), to within
+        # 0.02 mm (0.07 px) beside it.
+        off = ink[:, 0] - marks
+        np.testing.assert_allclose(off - (off * normals).sum(-1, keepdims=True) * normals, 0,
+                                   atol=0.02)
+        assert np.abs(off).max() < 0.25
+        probe = pv.PolyData(np.concatenate([ink.reshape(-1, 3), marks + 0.3 * normals]))
+        depth = probe.compute_implicit_distance(pv.PolyData(lips, faces))["implicit_distance"]
+        depth = depth[:n_lip] * np.sign(np.median(depth[n_lip:]))  # out of the lips: +
+        # On them: lifted off their triangles, never sunk (at the mouth's corners, where the
+        # lips fold, a lift along the blended normal runs a hair into the fold).
+        assert np.abs(depth).max() < 2 * DECAL_LIFT_MM, f"frame {f}: ink off the lips"
+        assert depth.min() > -DECAL_LIFT_MM, f"frame {f}: ink {depth.min():.3f} mm inside"

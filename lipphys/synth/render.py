@@ -21,8 +21,11 @@ from lipphys.model import mesh
 from lipphys.synth.scene import mirror_polygon
 from lipphys.synth.shadows import SceneShadows
 from lipphys.synth.surfaces import (
+    DECAL_LIFT_MM,
+    DECAL_RINGS,
     DOT_SIDES,
     LipGeometry,
+    decal_faces,
     disc_faces,
     disc_points,
     mouth_bag_faces,
@@ -273,8 +276,17 @@ class SpeakerScene:
         rng = stage_rng(seed, "render-texture")
         self.textures = {"skin": skin_albedo(rng, SKIN_RGB, cfg["skin_texture_contrast"]),
                          "lips": lip_albedo(rng, LIP_RGB, cfg["lip_texture_contrast"])}
-        self.dots = mesh.to_polydata(np.zeros((N_POINTS * (DOT_SIDES + 1), 3)),
-                                     disc_faces(N_POINTS))
+        # The independent subject's ink lies on its lips (``LipGeometry.ink``); the model's
+        # subject and the nose carry flat discs.
+        if not geometry.surface:
+            self.dots = mesh.to_polydata(np.zeros((N_POINTS * (DOT_SIDES + 1), 3)),
+                                         disc_faces(N_POINTS))
+        else:
+            n_lip = N_LIP_MARKS * (1 + DECAL_RINGS * DOT_SIDES)
+            self.dots = mesh.to_polydata(
+                np.zeros((n_lip + DOT_SIDES + 1, 3)),
+                np.concatenate([decal_faces(N_LIP_MARKS, DECAL_RINGS),
+                                disc_faces(1) + n_lip]))
         # The nose is rigid: made once here for the clip's nose mark, posed by set_pose.
         self._nose_head = np.array(geometry.truth["nose_head"], float)
         self._nose_shape = nose_surface(self._nose_head)
@@ -294,6 +306,7 @@ class SpeakerScene:
         self.occ_normals = np.tile(np.asarray(occ.point_data["Normals"], float),
                                    (N_LIP_MARKS, 1))
         self._lip_faces = np.asarray(geometry.faces)
+        self._ink_on_lips = None  # where the ink lies on the lips (set_pose)
         self._skin_faces = np.asarray(geometry.skin_faces())
         # The lips, the face and the nose cast shadows on each other and on the ink; the
         # renderer multiplies each vertex's colour (``shade``) into its texture.
@@ -366,7 +379,29 @@ class SpeakerScene:
         centres = np.concatenate([marks, nose_head[None]])
         dot_n = np.concatenate([mark_normals, nose_n[None]])
         r = 0.5 * float(self.cfg["dot_diameter_mm"])
-        self.dots.points = world(disc_points(centres, dot_n, r))
+        if not self.geometry.surface:
+            self.dots.points = world(disc_points(centres, dot_n, r))
+            dots_n = np.repeat(dot_n, DOT_SIDES + 1, axis=0)
+        else:
+            per_dot = 1 + DECAL_RINGS * DOT_SIDES
+            if shading:
+                # On the lips as rendered (their triangles, which the formula's mark lies
+                # off by the grid's sag), centred where they pass nearest the mark.
+                self._ink_on_lips = idx, w = self.geometry.ink(lips, marks, r)
+                ink = (lips[idx] * w[..., None]).sum(-2)
+                lip_n = np.asarray(self.lips.point_data.active_normals) @ head_R
+                ink_n = (lip_n[idx] * w[..., None]).sum(-2)
+                ink_n /= np.linalg.norm(ink_n, axis=-1, keepdims=True)
+            else:
+                # Only measured (``footage_boxes``): the ink, which lies on the lips within a
+                # dot's radius of its mark, is left at the marks.
+                ink = np.repeat(marks[:, None], per_dot, axis=1)
+                ink_n = np.repeat(mark_normals[:, None], per_dot, axis=1)
+            ink = ink + DECAL_LIFT_MM * ink_n
+            nose_disc = disc_points(nose_head[None], nose_n[None], r)
+            self.dots.points = world(np.concatenate([ink.reshape(-1, 3), nose_disc]))
+            dots_n = np.concatenate([ink_n.reshape(-1, 3),
+                                     np.repeat(nose_n[None], DOT_SIDES + 1, axis=0)])
         self.nose.points = world(nose)
         if shading:
             self.nose.point_data.active_normals = nose_normals @ head_R.T
@@ -381,7 +416,7 @@ class SpeakerScene:
             self.occluders.point_data.active_normals = self.occ_normals @ head_R.T
         self.occluders_in_use = np.repeat(occluded, len(self.occ_template))
         if shading:
-            self._shade(np.repeat(dot_n, DOT_SIDES + 1, axis=0) @ head_R.T)
+            self._shade(dots_n @ head_R.T)
 
     def _shade(self, dot_normals):
         """Each vertex's share of its light that the shadows leave it (``shade``), for the
@@ -390,9 +425,20 @@ class SpeakerScene:
         points = [np.asarray(p.points, float) for p in parts]
         normals = np.concatenate([np.asarray(p.point_data.active_normals, float)
                                   for p in parts] + [dot_normals])
-        seen = self.shadows.visibility(
-            points, np.concatenate(points + [np.asarray(self.dots.points, float)]), normals)
+        dots = np.asarray(self.dots.points, float)
         n = sum(len(p) for p in points)
+        if not self.geometry.surface:
+            seen = self.shadows.visibility(points, np.concatenate(points + [dots]), normals)
+        else:
+            # The ink lies on the lips: it sees of each light what the lips see there (the
+            # same blend of the same vertices), and only the nose's dot is a receiver.
+            idx, w = self._ink_on_lips
+            n_ink = idx.shape[0] * idx.shape[1]
+            receivers = np.concatenate(points + [dots[n_ink:]])
+            keep = np.r_[0:n, n + n_ink:len(normals)]
+            seen = self.shadows.visibility(points, receivers, normals[keep])
+            on_lips = (seen[:, idx] * w).sum(-1).reshape(len(seen), -1)
+            seen = np.concatenate([seen[:, :n], on_lips, seen[:, n:]], axis=1)
         skin = self.shadows.shading(normals[:n], seen[:, :n], **MATERIAL)
         for part, f in zip(parts, np.split(skin, np.cumsum([len(p) for p in points[:-1]])),
                            strict=True):

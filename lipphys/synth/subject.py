@@ -34,6 +34,12 @@ _Z_SPLINE = CubicSpline(_TAU_K, _Z_K)
 #: inside ridge, into the mouth): midway between the surface's own tau samples, so that no
 #: model node falls on a surface vertex.
 NODE_TAU = (np.array([0.5, 8.5, 14.5, 20.5, 24.5, 29.5]) / (N_TAU - 1))
+#: Bisection steps that put an ink dot's rings at their distance from its mark on the lips
+#: (``decal_params``: to 4 / 2**10 of the guess, 5 um), and the farthest each point may go,
+#: in multiples of the tangent plane's guess (where the lip curves most within a dot, the
+#: guess falls up to a third short).
+DECAL_STEPS = 10
+DECAL_MAX_SCALE = 4.0
 #: Least distance (mm) of an ink mark from its marker site on the rest lips: painted near the
 #: site, never on it.
 MIN_SITE_OFFSET_MM = 0.35
@@ -121,6 +127,122 @@ def surface_grid():
     faces = np.concatenate([np.stack([a, b, b + 1], -1).reshape(-1, 3),
                             np.stack([a, b + 1, a + 1], -1).reshape(-1, 3)])
     return params, faces
+
+
+def grid_barycentric(params):
+    """Where parameters fall on the surface's own triangles (``surface_grid``): each point's
+    three vertices and weights, so that ``(points[idx] * w[..., None]).sum(-2)`` lies on the
+    triangulated surface however it is posed.
+
+    Parameters
+    ----------
+    params : (..., 2) ndarray
+        ``theta`` (any real: the ring closes), ``tau`` (clipped to 0..1).
+
+    Returns
+    -------
+    idx : (..., 3) int ndarray
+    w : (..., 3) ndarray
+    """
+    params = np.asarray(params, float)
+    fi = params[..., 0] * N_THETA / (2 * np.pi) - 0.37
+    fj = np.clip(params[..., 1], 0.0, 1.0) * (N_TAU - 1)
+    i0, j = np.floor(fi).astype(int), np.minimum(np.floor(fj).astype(int), N_TAU - 2)
+    fs, fu = fi - i0, fj - j
+    a = np.mod(i0, N_THETA) * N_TAU + j
+    b = np.mod(i0 + 1, N_THETA) * N_TAU + j
+    # Each grid cell is the triangles (a, b, b+1) and (a, b+1, a+1) (``surface_grid``).
+    lower = fu <= fs
+    idx = np.where(lower[..., None], np.stack([a, b, b + 1], -1),
+                   np.stack([a, b + 1, a + 1], -1))
+    w = np.where(lower[..., None], np.stack([1 - fs, fs - fu, fu], -1),
+                 np.stack([1 - fu, fs, fu - fs], -1))
+    return idx, w
+
+
+def grid_point(points, params):
+    """Points of the triangulated surface (grid vertices ``points (V, 3)``, ``surface_grid``
+    order) at ``params (..., 2)``, (..., 3)."""
+    idx, w = grid_barycentric(params)
+    return (np.asarray(points)[idx] * w[..., None]).sum(-2)
+
+
+def params_nearest(points, params, targets, steps=4):
+    """Parameters whose point of the triangulated surface lies nearest each target: Gauss-
+    Newton from ``params``, (M, 2). The formula's point at a mark's parameters lies off the
+    surface's triangles by the grid's sag (and at the mouth's corners, where the grid's
+    cells are long and thin, beside them too); this is where the triangles pass it.
+
+    Parameters
+    ----------
+    points : (V, 3) ndarray
+        Grid vertices.
+    params : (M, 2) ndarray
+    targets : (M, 3) ndarray
+    """
+    p = np.array(params, float)
+    h = np.array([1e-3 * np.pi / N_THETA, 1e-3 / (N_TAU - 1)])
+    for _ in range(steps):
+        r = grid_point(points, p) - targets
+        J = np.stack([(grid_point(points, p + h * e) - grid_point(points, p - h * e)) / (2 * h[k])
+                      for k, e in enumerate(np.eye(2))], -1)
+        p -= np.einsum("mij,mj->mi", np.linalg.pinv(J), r)
+    return p
+
+
+def decal_params(mark_params, points, radius, rings, sides):
+    """An ink dot on the lips: the parameters of a disc of ``radius`` (mm) around each mark
+    on the surface (``rings`` rings of ``sides`` points, the centre first; each point in its
+    direction in the tangent plane at the mark, at its ring's distance from the mark on the
+    surface), so that the ink follows the lip's curve, as ink on skin does (a flat disc in
+    the tangent plane sinks into the lip where it curves up around the mark).
+
+    Parameters
+    ----------
+    mark_params : (M, 2) ndarray
+    points : (V, 3) ndarray
+        The surface's grid vertices (``surface_grid`` order), as posed.
+    radius : float
+    rings, sides : int
+
+    Returns
+    -------
+    (M, 1 + rings * sides, 2) ndarray
+    """
+    mark_params = np.asarray(mark_params, float)
+    steps = np.array([np.pi / N_THETA, 0.5 / (N_TAU - 1)])  # half a cell each way
+
+    def at(params):
+        return grid_point(points, params)
+
+    tangents = np.stack([(at(mark_params + steps * e) - at(mark_params - steps * e))
+                         / (2 * steps[k]) for k, e in enumerate(np.eye(2))], -1)  # (M, 3, 2)
+    e1 = tangents[..., 0] / np.linalg.norm(tangents[..., 0], axis=-1, keepdims=True)
+    e2 = tangents[..., 1] - (tangents[..., 1] * e1).sum(-1, keepdims=True) * e1
+    e2 /= np.linalg.norm(e2, axis=-1, keepdims=True)
+    ang = 2 * np.pi * np.arange(sides) / sides
+    rho = radius * np.arange(1, rings + 1) / rings
+    offsets = (rho[:, None, None] * np.stack([np.cos(ang), np.sin(ang)], -1)).reshape(-1, 2)
+    plane = offsets[None, :, :1] * e1[:, None] + offsets[None, :, 1:] * e2[:, None]  # (M,K,3)
+    dparams = np.einsum("mij,mkj->mki", np.linalg.pinv(tangents), plane)
+    # The tangent plane gives each point's direction; its distance from the mark is then
+    # made the ring's, on the lips themselves (by bisection: within a dot the lip curves on
+    # about a millimetre at the white roll and folds at the corners, where the plane is far
+    # off and the distance need not grow steadily along the direction).
+    centre = at(mark_params)[:, None]
+    want = np.repeat(rho, sides)[None]
+
+    def reach(scale):
+        return np.linalg.norm(at(mark_params[:, None] + scale[..., None] * dparams) - centre,
+                              axis=-1)
+
+    lo, hi = np.zeros(want.shape), np.full(want.shape, DECAL_MAX_SCALE)
+    for _ in range(DECAL_STEPS):
+        mid = 0.5 * (lo + hi)
+        short = reach(mid) < want
+        lo, hi = np.where(short, mid, lo), np.where(short, hi, mid)
+    return np.concatenate([mark_params[:, None],
+                           mark_params[:, None] + (0.5 * (lo + hi))[..., None] * dparams], axis=1)
 
 
 def node_params():

@@ -6,10 +6,17 @@ from __future__ import annotations
 import numpy as np
 
 from lipphys.model import mesh
-from lipphys.synth.subject import N_TAU
+from lipphys.synth.subject import N_TAU, decal_params, grid_barycentric, params_nearest
 
 #: Rim vertices of a round ink dot.
 DOT_SIDES = 32
+#: Rings of an ink dot painted on the independent subject's lips (``LipGeometry.ink``):
+#: its triangles' chords (0.37 mm across the rings) then stay within about 0.02 mm of a lip
+#: that curves on a 1 mm radius (the white roll).
+DECAL_RINGS = 3
+#: How far the painted ink lies above the lips' triangles (mm): above the chords' sag, far
+#: below a pixel (about 0.3 mm here).
+DECAL_LIFT_MM = 0.03
 
 
 def lip_faces():
@@ -291,6 +298,21 @@ def disc_faces(n_dots, sides=DOT_SIDES):
     return (base[:, :, None] + tri[None]).reshape(-1, 3)
 
 
+def decal_faces(n_dots, rings, sides=DOT_SIDES):
+    """Triangles of ``n_dots`` ink decals, each a centre vertex and ``rings`` rings of
+    ``sides`` vertices (``subject.decal_params`` order): a fan to the first ring, then
+    quads between rings."""
+    i = np.arange(sides)
+    j = (i + 1) % sides
+    tri = [np.stack([np.zeros(sides, int), 1 + i, 1 + j], 1)]
+    for k in range(rings - 1):
+        lo, hi = 1 + k * sides, 1 + (k + 1) * sides
+        tri += [np.stack([lo + i, hi + i, hi + j], 1), np.stack([lo + i, hi + j, lo + j], 1)]
+    tri = np.concatenate(tri)
+    base = np.arange(n_dots)[:, None, None] * (1 + rings * sides)
+    return (base + tri[None]).reshape(-1, 3)
+
+
 def checkerboard(inner_corners, square_mm):
     """A printed checkerboard with a one-square white margin, as a coloured mesh.
 
@@ -378,6 +400,17 @@ class LipGeometry:
         """Frame ``f``'s lip vertices in head coordinates, (V, 3)."""
         t = self.truth
         return t["surface_head"][f] if self.surface else t["head_nodes"][f][:mesh.N_LIP_NODES]
+
+    def ink(self, lips, marks, radius):
+        """Where the independent subject's ink dots lie on a frame's lips (``lips (V, 3)``,
+        its grid vertices), as vertices and weights of the lips' triangles, (16, K, 3)
+        each: a round dot of ``radius`` mm around each mark on the lips as they are
+        (``subject.decal_params``, ``DECAL_RINGS`` rings of ``DOT_SIDES``), centred where
+        the triangles pass nearest the mark (``subject.params_nearest``). It keeps its size:
+        the surface's parameters, which carry the marks, stretch by up to 1.9 times within a
+        dot's width as the lips move, which its articulation does not claim of the tissue."""
+        centre = params_nearest(lips, self.truth["mark_params"], marks)
+        return grid_barycentric(decal_params(centre, lips, radius, DECAL_RINGS, DOT_SIDES))
 
     def marks(self, f, lips=None):
         """Frame ``f``'s 16 marks and their unit surface normals, head coordinates."""
