@@ -306,7 +306,6 @@ class SpeakerScene:
         self.occ_normals = np.tile(np.asarray(occ.point_data["Normals"], float),
                                    (N_LIP_MARKS, 1))
         self._lip_faces = np.asarray(geometry.faces)
-        self._ink_on_lips = None  # where the ink lies on the lips (set_pose)
         self._skin_faces = np.asarray(geometry.skin_faces())
         # The lips, the face and the nose cast shadows on each other and on the ink; the
         # renderer multiplies each vertex's colour (``shade``) into its texture.
@@ -379,6 +378,7 @@ class SpeakerScene:
         centres = np.concatenate([marks, nose_head[None]])
         dot_n = np.concatenate([mark_normals, nose_n[None]])
         r = 0.5 * float(self.cfg["dot_diameter_mm"])
+        ink_on_lips = None
         if not self.geometry.surface:
             self.dots.points = world(disc_points(centres, dot_n, r))
             dots_n = np.repeat(dot_n, DOT_SIDES + 1, axis=0)
@@ -387,7 +387,7 @@ class SpeakerScene:
             if shading:
                 # On the lips as rendered (their triangles, which the formula's mark lies
                 # off by the grid's sag), centred where they pass nearest the mark.
-                self._ink_on_lips = idx, w = self.geometry.ink(lips, marks, r)
+                ink_on_lips = idx, w = self.geometry.ink(lips, marks, r)
                 ink = (lips[idx] * w[..., None]).sum(-2)
                 lip_n = np.asarray(self.lips.point_data.active_normals) @ head_R
                 ink_n = (lip_n[idx] * w[..., None]).sum(-2)
@@ -416,23 +416,25 @@ class SpeakerScene:
             self.occluders.point_data.active_normals = self.occ_normals @ head_R.T
         self.occluders_in_use = np.repeat(occluded, len(self.occ_template))
         if shading:
-            self._shade(dots_n @ head_R.T)
+            self._shade(dots_n @ head_R.T, ink_on_lips)
 
-    def _shade(self, dot_normals):
+    def _shade(self, dot_normals, ink_on_lips=None):
         """Each vertex's share of its light that the shadows leave it (``shade``), for the
-        posed surfaces and the ink dots lying on them (their own material)."""
+        posed surfaces and the ink dots lying on them (their own material); with
+        ``ink_on_lips`` (``LipGeometry.ink``: the lip marks' ink as vertices and weights of
+        the lips' triangles, the nose's dot after it), the ink sees what the lips see."""
         parts = (self.lips, self.skin, self.nose)
         points = [np.asarray(p.points, float) for p in parts]
         normals = np.concatenate([np.asarray(p.point_data.active_normals, float)
                                   for p in parts] + [dot_normals])
         dots = np.asarray(self.dots.points, float)
         n = sum(len(p) for p in points)
-        if not self.geometry.surface:
+        if ink_on_lips is None:
             seen = self.shadows.visibility(points, np.concatenate(points + [dots]), normals)
         else:
             # The ink lies on the lips: it sees of each light what the lips see there (the
             # same blend of the same vertices), and only the nose's dot is a receiver.
-            idx, w = self._ink_on_lips
+            idx, w = ink_on_lips
             n_ink = idx.shape[0] * idx.shape[1]
             receivers = np.concatenate(points + [dots[n_ink:]])
             keep = np.r_[0:n, n + n_ink:len(normals)]
