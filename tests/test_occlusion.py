@@ -5,6 +5,7 @@ import pytest
 from lipphys.core.config import ConfigError, validate_config
 from lipphys.synth import occlusion
 from lipphys.synth.preflight import CHECKS
+from lipphys.synth.unfilmable import Unfilmable
 
 
 def test_mirror_that_cannot_see_the_face_is_rejected(config):
@@ -18,7 +19,7 @@ def test_mark_hidden_for_whole_clip_is_rejected(setup, lip):
     truth, cam, mirror = setup
     t = dict(truth, occluded=truth["occluded"].copy())
     t["occluded"][:, 5, 1] = True
-    with pytest.raises(ValueError, match=r"marks \[5\] are hidden in the mirror view in every"):
+    with pytest.raises(Unfilmable, match=r"marks \[5\] are hidden in the mirror view in every"):
         occlusion.check_footage(t, cam, mirror, lip.markers)
 
 
@@ -29,6 +30,6 @@ def test_mark_hidden_in_the_first_frame_is_rejected(setup, lip):
     occlusion.check_footage(truth, cam, mirror, lip.markers)  # the configured world is fine
     t = dict(truth, occluded=truth["occluded"].copy())
     t["occluded"][0, 10, 0] = True
-    with pytest.raises(ValueError, match=r"marks \[10\] .* hidden in the first frame of the "
+    with pytest.raises(Unfilmable, match=r"marks \[10\] .* hidden in the first frame of the "
                                          r"direct view"):
         occlusion.check_footage(t, cam, mirror, lip.markers)

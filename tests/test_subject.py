@@ -10,6 +10,7 @@ from lipphys.model import mesh
 from lipphys.synth import subject
 from lipphys.synth.occlusion import filmed_performance
 from lipphys.synth.speaker import simulate
+from lipphys.synth.unfilmable import Unfilmable
 
 
 @pytest.fixture(scope="module")
@@ -194,7 +195,7 @@ def test_a_mark_the_lips_hide_moves_to_the_nearest_clear_place(lip, view_dirs):
     def everywhere(params):
         return np.ones(len(np.atleast_2d(params)), bool)
 
-    with pytest.raises(ValueError, match=r"ink marks \[.*\] are hidden from a view by the lips"):
+    with pytest.raises(Unfilmable, match=r"ink marks \[.*\] are hidden from a view by the lips"):
         subject.mark_params(lip.markers, jitter, a, 4.4, view_dirs, 60.0, blocked=everywhere)
 
 
@@ -202,11 +203,11 @@ def test_marks_that_cannot_be_spaced_or_seen_say_which(lip, view_dirs):
     rng = stage_rng(1, "speaker")
     a = subject.anatomy(rng, 1.0)
     jitter = subject.mark_jitter(rng, a, 16)
-    with pytest.raises(ValueError, match=r"cannot be kept 15.0 mm apart .*marks \d+-\d+"):
+    with pytest.raises(Unfilmable, match=r"cannot be kept 15.0 mm apart .*marks \d+-\d+"):
         subject.mark_params(lip.markers, jitter, a, 15.0, view_dirs, 60.0)
     # Views 120 degrees apart: no lip faces both within 50 degrees.
     apart = np.array([[np.sin(1.05), 0.0, np.cos(1.05)], [-np.sin(1.05), 0.0, np.cos(1.05)]])
-    with pytest.raises(ValueError, match=r"ink marks \[.*\] cannot be painted where both views"):
+    with pytest.raises(Unfilmable, match=r"ink marks \[.*\] cannot be painted where both views"):
         subject.mark_params(lip.markers, jitter, a, 0.0, apart, 50.0)
 
 
@@ -228,7 +229,7 @@ def test_a_mark_carried_to_another_marks_site_is_refused_and_a_crowded_one_is_no
                          - subject.lip_surface(*site[0], a))
     rules = subject.PaintRules(a, site, 0.0, subject.RestViews(a, view_dirs), 60.0)
     np.testing.assert_array_equal(np.flatnonzero(rules.nearer_another_site(carried)), [0])
-    with pytest.raises(ValueError, match=r"ink marks \[0\] could only be painted .* nearer "
+    with pytest.raises(Unfilmable, match=r"ink marks \[0\] could only be painted .* nearer "
                                          r"another mark's site"):
         rules.check(carried)
     roomy = subject.PaintRules(a, site, own + 0.1, subject.RestViews(a, view_dirs), 60.0)
@@ -273,7 +274,8 @@ def test_the_books_subject_is_made_for_the_next_seed_the_painter_does_not_refuse
     """A run that films the model's own subject does not fail because the independent
     subject the book shows cannot be painted for its seed: the next seed that can is used,
     and each refusal is kept with its reason; where every seed tried is refused, the error
-    names them all."""
+    names them all. A bad setting, which no seed can film, is raised at once, not tried on
+    ten seeds."""
     from lipphys.paper import subject as book_subject
     from lipphys.synth import occlusion
 
@@ -281,8 +283,10 @@ def test_the_books_subject_is_made_for_the_next_seed_the_painter_does_not_refuse
 
     def filmed(model_nodes, marker_nodes, speaker_cfg, rig_cfg, seed):
         asked.append((seed, speaker_cfg["subject"], speaker_cfg["face"]))
+        if speaker_cfg.get("fps", 30) <= 0:
+            raise ValueError(f"speaker.fps must be positive, got {speaker_cfg['fps']}")
         if seed in (2, 3):
-            raise ValueError(f"ink marks [0] could only be painted elsewhere (seed {seed})")
+            raise Unfilmable(f"ink marks [0] could only be painted elsewhere (seed {seed})")
         return {"seed": seed}
 
     monkeypatch.setattr(occlusion, "filmed_performance", filmed)
@@ -292,8 +296,12 @@ def test_the_books_subject_is_made_for_the_next_seed_the_painter_does_not_refuse
     assert [k for k, _ in refused] == [2, 3] and "(seed 3)" in refused[1][1]
     assert asked == [(s, "surface", "anatomical") for s in (2, 3, 4)]
     assert book_subject.subject_performance(None, None, speaker, {}, 7)[1:] == (7, [])
-    with pytest.raises(ValueError, match=r"seeds 2-3: seed 2: .*seed 3: "):
+    with pytest.raises(Unfilmable, match=r"seeds 2-3: seed 2: .*seed 3: "):
         book_subject.subject_performance(None, None, speaker, {}, 2, tries=2)
+    asked.clear()
+    with pytest.raises(ValueError, match="fps must be positive") as bad:
+        book_subject.subject_performance(None, None, dict(speaker, fps=0), {}, 2)
+    assert not isinstance(bad.value, Unfilmable) and len(asked) == 1
 
 
 def test_grid_barycentric_lands_on_the_surfaces_own_triangles():

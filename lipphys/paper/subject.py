@@ -32,7 +32,8 @@ def subject_performance(model_nodes, marker_nodes, speaker_cfg, rig_cfg, seed,
                         tries=SEED_TRIES):
     """The independent subject's performance for the configured speaker, from the configured
     seed on: the first seed whose subject can be filmed (the painter and the filming checks
-    of ``lipphys.synth.occlusion.filmed_performance`` refuse the others, saying why).
+    of ``lipphys.synth.occlusion.filmed_performance`` refuse the others, saying why:
+    ``Unfilmable``). A setting no seed can film (a plain ``ValueError``) is raised at once.
 
     Returns
     -------
@@ -45,21 +46,22 @@ def subject_performance(model_nodes, marker_nodes, speaker_cfg, rig_cfg, seed,
 
     Raises
     ------
-    ValueError
+    Unfilmable
         Where none of ``tries`` seeds can be filmed, with every refusal.
     """
     from lipphys.synth.occlusion import filmed_performance
+    from lipphys.synth.unfilmable import Unfilmable
 
     refused = []
     for s in range(int(seed), int(seed) + int(tries)):
         try:
             truth = filmed_performance(model_nodes, marker_nodes, dict(speaker_cfg, **WORLD),
                                        rig_cfg, s)
-        except ValueError as err:
+        except Unfilmable as err:
             refused.append((s, str(err)))
             continue
         return truth, s, refused
-    raise ValueError(f"the independent subject cannot be filmed for seeds {seed}-"
+    raise Unfilmable(f"the independent subject cannot be filmed for seeds {seed}-"
                      f"{int(seed) + int(tries) - 1}: "
                      + "; ".join(f"seed {k}: {why}" for k, why in refused))
 

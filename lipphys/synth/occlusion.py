@@ -10,6 +10,7 @@ from lipphys.core.rng import stage_rng
 from lipphys.synth.scene import build_rig, visibility
 from lipphys.synth.speaker import simulate
 from lipphys.synth.surfaces import LipGeometry
+from lipphys.synth.unfilmable import Unfilmable
 
 
 def _marks_and_normals(truth, marker_nodes):
@@ -83,8 +84,11 @@ def filmed_performance(model_nodes, marker_nodes, speaker_cfg, rig_cfg, seed):
 
     Raises
     ------
+    Unfilmable
+        From the painter (the independent subject's ink marks) or ``check_footage``, before
+        anything is rendered: this seed cannot be filmed.
     ValueError
-        From ``check_footage``, before anything is rendered.
+        A setting no seed can film (an unknown phoneme, ``fps <= 0``).
     """
     camera, mirror = build_rig(rig_cfg)
     truth = simulate(model_nodes, marker_nodes, speaker_cfg, stage_rng(seed, "speaker"),
@@ -102,7 +106,7 @@ def filmed_performance(model_nodes, marker_nodes, speaker_cfg, rig_cfg, seed):
 def check_footage(truth, camera, mirror, marker_nodes):
     """Stop before rendering if the rig cannot film the performance.
 
-    Raises ``ValueError`` when a mark (or the nose) leaves a view in any frame -- e.g. a mirror
+    Raises ``Unfilmable`` when a mark (or the nose) leaves a view in any frame -- e.g. a mirror
     that cannot see the face -- or when a mark is hidden (``truth["occluded"]``) in a view in
     the first frame (where the tracker labels the marks) or for the whole clip.
 
@@ -123,19 +127,19 @@ def check_footage(truth, camera, mirror, marker_nodes):
         if lost.any():
             marks = np.flatnonzero(lost.any(axis=0))
             frames = np.flatnonzero(lost.any(axis=1))
-            raise ValueError(
+            raise Unfilmable(
                 f"the {names[view]} view cannot see marks {marks.tolist()} (16 = nose) in "
                 f"{len(frames)} frames (first {frames[:5].tolist()}): check rig.mirror, "
                 f"rig.azimuth_deg/distance_mm and the head motion amplitudes")
         hidden = truth["occluded"][..., view].all(axis=0)
         if hidden.any():
-            raise ValueError(
+            raise Unfilmable(
                 f"marks {np.flatnonzero(hidden).tolist()} are hidden in the {names[view]} view "
                 f"in every frame (speaker.occlusion, or turned away from the view): they "
                 f"could never be tracked")
         first = truth["occluded"][0, :, view]
         if first.any():
-            raise ValueError(
+            raise Unfilmable(
                 f"marks {np.flatnonzero(first).tolist()} (16 = nose) are hidden in the first "
                 f"frame of the {names[view]} view (turned away from it, behind the lips, or "
                 f"under the teeth): the tracker labels the marks in frame 0, so each must be "

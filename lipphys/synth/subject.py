@@ -19,6 +19,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from lipphys.model import mesh
+from lipphys.synth.unfilmable import Unfilmable
 
 #: The surface's own sampling: around the mouth and across the lip (4125 vertices, 20.2x the
 #: model's 204 nodes; at 157 x 33, 25x, the footage took 1 s longer to render).
@@ -276,7 +277,7 @@ def mark_params(marker_nodes, jitter, a, min_spacing_mm, views, max_view_deg, bl
 
     These are met by moving the jittered marks as little as possible (least squares in
     mm along and across the lip, ``scipy.optimize.least_squares``); where they cannot be
-    met on the vermilion, a ``ValueError`` says which marks.
+    met on the vermilion, ``Unfilmable`` says which marks.
 
     Parameters
     ----------
@@ -349,7 +350,7 @@ def mark_params(marker_nodes, jitter, a, min_spacing_mm, views, max_view_deg, bl
         marks = rules.clear_of(marks, unit, blocked)
         hidden = blocked(marks)
         if hidden.any():
-            raise ValueError(f"ink marks {np.flatnonzero(hidden).tolist()} are hidden from a "
+            raise Unfilmable(f"ink marks {np.flatnonzero(hidden).tolist()} are hidden from a "
                              f"view by the lips themselves wherever they could be painted "
                              f"near their sites: check the rig (rig.azimuth_deg, rig.mirror)")
     rules.check(marks)
@@ -508,29 +509,29 @@ class PaintRules:
         return out
 
     def check(self, marks):
-        """Raise ``ValueError`` naming the marks that break a rule (5 % of the spacing, a
+        """Raise ``Unfilmable`` naming the marks that break a rule (5 % of the spacing, a
         degree of the view angle, 5 % of the site offset of slack)."""
         short = self.crowding(marks) > 0.05 * self.min_spacing_mm
         if short.any():
             i, j = self.pairs
             pairs = ", ".join(f"{i[k]}-{j[k]}" for k in np.flatnonzero(short))
-            raise ValueError(f"the ink marks cannot be kept {self.min_spacing_mm} mm apart on "
+            raise Unfilmable(f"the ink marks cannot be kept {self.min_spacing_mm} mm apart on "
                              f"the vermilion (marks {pairs}): speaker.min_mark_spacing_mm too "
                              f"large for these lips")
         slack = 10.0 * (self.min_cos - np.cos(np.radians(self.max_view_deg + 1.0)))
         hidden = self.unseen(marks) > slack
         if hidden.any():
-            raise ValueError(f"ink marks {np.flatnonzero(hidden).tolist()} cannot be painted "
+            raise Unfilmable(f"ink marks {np.flatnonzero(hidden).tolist()} cannot be painted "
                              f"where both views see them within {self.max_view_deg} deg near "
                              f"their sites: speaker.mark_view_deg too small for these lips and "
                              f"this rig")
         on_site = self.on_site(marks) > 0.05 * MIN_SITE_OFFSET_MM
         if on_site.any():
-            raise ValueError(f"ink marks {np.flatnonzero(on_site).tolist()} cannot be kept "
+            raise Unfilmable(f"ink marks {np.flatnonzero(on_site).tolist()} cannot be kept "
                              f"{MIN_SITE_OFFSET_MM} mm off their marker sites")
         strayed = self.nearer_another_site(marks)
         if strayed.any():
-            raise ValueError(f"ink marks {np.flatnonzero(strayed).tolist()} could only be "
+            raise Unfilmable(f"ink marks {np.flatnonzero(strayed).tolist()} could only be "
                              f"painted where both views see them nearer another mark's site "
                              f"than their own, more than {self.min_spacing_mm} mm from "
                              f"their own (to anyone who knows the marker layout, that other "
