@@ -57,16 +57,28 @@ def test_a_bad_point_is_named_before_any_job(config):
 
 
 def test_study_rows_carry_table1_and_the_observation_figures(tmp_path):
-    entry = {"modes": 1e-3, "full": 2e-3}
-    cases = {c: entry for c in ("xyz8", "yz", "xy")}
-    metrics = {"variance_explained": 0.99, "table1": cases, "table1_vs_truth": cases}
-    view = {"rms_px": 0.4, "worst_px": 1.5}
-    diag = {"tracking": {"direct": view, "mirror": view},
+    def cases(modes, full):
+        return {c: {"modes": modes * k, "full": full * k}
+                for k, c in enumerate(("xyz8", "yz", "xy"), start=1)}
+
+    metrics = {"variance_explained": 0.99, "table1": cases(1e-3, 2e-3),
+               "table1_vs_truth": cases(3e-3, 4e-3), "table1_surface_mm": cases(0.5, 0.6),
+               "deformation_surface_mm": 0.45}
+    direct = {"rms_px": 0.4, "worst_px": 1.5, "unflagged_over_2px": 0}
+    mirror = {"rms_px": 0.7, "worst_px": 3.0, "unflagged_over_2px": 12}
+    diag = {"tracking": {"direct": direct, "mirror": mirror},
             "calibration": {"focal_error_percent": -0.1},
-            "triangulation": {"rms_error_mm": 0.3}}
+            "triangulation": {"rms_error_mm": 0.3, "triangulated_fraction": 0.9}}
     rows = study_rows(["seed-1", "model.n_modes=5"], [metrics] * 2, [diag] * 2)
     assert [(r["key"], r["value"]) for r in rows] == [("seed", "1"), ("model.n_modes", "5")]
-    assert rows[0]["truth_xy_full"] == 2e-3 and rows[1]["triangulation_rms_mm"] == 0.3
+    assert rows[0]["xy_full"] == pytest.approx(6e-3)
+    assert rows[0]["truth_xy_full"] == pytest.approx(1.2e-2)
+    assert rows[0]["surface_yz_modes"] == 1.0
+    assert rows[0]["surface_xy_full"] == pytest.approx(1.8)
+    assert rows[1]["deformation_surface_mm"] == 0.45
+    assert rows[1]["triangulation_rms_mm"] == 0.3 and rows[1]["triangulated_fraction"] == 0.9
+    assert (rows[0]["unflagged_over_2px_direct"], rows[0]["unflagged_over_2px_mirror"]) == (0, 12)
+    assert rows[0]["tracking_rms_mirror_px"] == 0.7
     write_rows(tmp_path / "s.csv", rows)
     lines = (tmp_path / "s.csv").read_text().splitlines()
     assert len(lines) == 3 and lines[0].startswith("point,key,value,variance_explained")

@@ -13,8 +13,11 @@ DIAGNOSTICS = (
     ("tracking_rms_mirror_px", ("tracking", "mirror", "rms_px")),
     ("tracking_worst_direct_px", ("tracking", "direct", "worst_px")),
     ("tracking_worst_mirror_px", ("tracking", "mirror", "worst_px")),
+    ("unflagged_over_2px_direct", ("tracking", "direct", "unflagged_over_2px")),
+    ("unflagged_over_2px_mirror", ("tracking", "mirror", "unflagged_over_2px")),
     ("focal_error_percent", ("calibration", "focal_error_percent")),
     ("triangulation_rms_mm", ("triangulation", "rms_error_mm")),
+    ("triangulated_fraction", ("triangulation", "triangulated_fraction")),
 )
 
 
@@ -38,8 +41,10 @@ def study_rows(points, metrics, diagnostics):
     -------
     list of dict
         ``point``, ``key`` and ``value`` (the seed for a seed point), the variance
-        explained, Table 1 (``{case}_{modes|full}`` and ``truth_{case}_{modes|full}``) and
-        the observation figures of ``DIAGNOSTICS``.
+        explained, Table 1 (``{case}_{modes|full}``, ``truth_{case}_{modes|full}`` and, as
+        the mean distance in mm from the reconstructed lip ring to the true lip surface,
+        ``surface_{case}_{modes|full}``), the deformation's own distance from the true lips
+        (``deformation_surface_mm``) and the observation figures of ``DIAGNOSTICS``.
     """
     rows = []
     for name, m, d in zip(points, metrics, diagnostics, strict=True):
@@ -51,6 +56,8 @@ def study_rows(points, metrics, diagnostics):
             for kind in ("modes", "full"):
                 row[f"{case}_{kind}"] = m["table1"][case][kind]
                 row[f"truth_{case}_{kind}"] = m["table1_vs_truth"][case][kind]
+                row[f"surface_{case}_{kind}"] = m["table1_surface_mm"][case][kind]
+        row["deformation_surface_mm"] = m["deformation_surface_mm"]
         for column, path in DIAGNOSTICS:
             row[column] = _get(d, path)
         rows.append(row)
