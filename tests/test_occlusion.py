@@ -11,7 +11,8 @@ from lipphys.synth.unfilmable import Unfilmable
 def test_mirror_that_cannot_see_the_face_is_rejected(config):
     bad = copy.deepcopy(config)
     bad["rig"]["mirror"]["half_size_mm"] = [6.0, 6.0]  # a hand mirror: too small to show the lips
-    with pytest.raises(ConfigError, match="mirror view cannot see"):
+    with pytest.raises(ConfigError, match=r"cannot be filmed with seed \d+: the mirror view "
+                                          r"cannot see .* another seed may be filmable"):
         validate_config(bad, checks=CHECKS)
 
 

@@ -6,6 +6,7 @@ from __future__ import annotations
 from lipphys.model import mesh
 from lipphys.synth.occlusion import filmed_performance
 from lipphys.synth.speaker import PHONEMES
+from lipphys.synth.unfilmable import Unfilmable
 
 
 def phoneme_problems(config):
@@ -24,7 +25,8 @@ def filming_problems(config):
     Yields
     ------
     str
-        What ``lipphys.synth.occlusion.check_footage`` found wrong, naming the settings.
+        What ``lipphys.synth.occlusion.check_footage`` or the painter found wrong, naming
+        the settings (and the seed, where the refusal is this seed's: ``Unfilmable``).
     """
     if list(phoneme_problems(config)):
         return  # the performance cannot be simulated; already reported
@@ -33,6 +35,9 @@ def filming_problems(config):
     try:
         filmed_performance(m.nodes, m.markers, config["speaker"], config["rig"],
                            config["seed"])
+    except Unfilmable as err:
+        yield (f"cannot be filmed with seed {config['seed']}: {err} (where the settings are "
+               f"right, another seed may be filmable)")
     except ValueError as err:
         yield f"cannot be filmed: {err}"
 
