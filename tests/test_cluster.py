@@ -38,10 +38,11 @@ def short_config():
     # The study's two seeds are still 1 and 2.
     cfg["seed"] = 2
     cfg["calibration"].update(n_poses=15, min_images=15)
-    # The sweep's one value is the configured one: that point is the configured run itself
+    # Each sweep's one value is the configured one: that point is the configured run itself
     # (no third chain), and the results chapter still shows the sweep's table.
     cfg["study"] = {"seeds": [1, 2],
-                    "sweep": {"speaker.protrusion_mm": [cfg["speaker"]["protrusion_mm"]]}}
+                    "sweep": {"speaker.protrusion_mm": [cfg["speaker"]["protrusion_mm"]],
+                              "speaker.subject": [cfg["speaker"]["subject"]]}}
     # Section 6.1's splits, from the phonemes this utterance has.
     cfg["beyond"].update(splits={"labiodental": ["f"], "rounded": ["u", "o"]},
                          train_sizes=[10, 20, 30])
@@ -189,3 +190,18 @@ def test_the_results_chapter_states_the_claims_across_the_study_s_seeds(runs):
     assert float(cells[0]) == float(r["value"])
     assert float(cells[1]) == pytest.approx(float(r["xy_modes"]) / float(r["yz_modes"]),
                                             abs=0.006)
+    # the two worlds' table (one world here, the configured one): Table 1 against the truth
+    # both ways and the chain's figures, as sweep.csv has them
+    with open(local / "results/study/sweep.csv") as fh:
+        world = [r for r in csv.DictReader(fh) if r["key"] == "speaker.subject"]
+    table = re.search(r"<table class='table' id='worlds'>.*?</table>", page, re.S)
+    assert table and len(world) == 1, "the two worlds' table is not in the results chapter"
+    w = world[0]
+    row = re.search(rf"<tr><td>{w['value']}</td>(.*?)</tr>", table.group(0), re.S)
+    cells = re.findall(r"<td>([^<]*)</td>", row.group(1))
+    assert [float(c) for c in cells[:3]] == pytest.approx(
+        [float(w[f"truth_{c}_modes"]) for c in ("xyz8", "yz", "xy")], rel=6e-3)
+    assert [float(c) for c in cells[3:7]] == pytest.approx(
+        [float(w[f"surface_{c}_modes"]) for c in ("xyz8", "yz", "xy")]
+        + [float(w["deformation_surface_mm"])], abs=0.006)
+    assert cells[8] == f"{w['unflagged_over_2px_direct']} / {w['unflagged_over_2px_mirror']}"
