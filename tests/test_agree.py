@@ -10,6 +10,7 @@ from lipphys.observe.agree import (
     most_agreeing,
     ray_gaps,
     stretch_starts,
+    unconfirmed_stretches,
 )
 
 RADIUS_PX, TAKEN_PX, MAX_GAP_MM, DIAMETER_PX = 30.0, 5.0, 0.5, 7.0
@@ -280,6 +281,31 @@ def test_a_stretch_found_again_on_another_marks_dot_is_flagged_and_nothing_else(
     expected = np.zeros_like(measured)
     expected[15:25, 3, 0] = True
     np.testing.assert_array_equal(flagged, expected)
+
+
+def test_a_stretch_the_other_view_never_measures_alongside_is_unconfirmed():
+    """Mark 0: the mirror loses it in frames 10-29; the direct view loses it too in frames
+    14-15 and in frame 30, and between them (frames 16-29, a stretch of its own) the mirror
+    has none of it: that stretch alone is unconfirmed, not the direct view's first stretch
+    (borne out in frames 0-9) nor the stretches from frame 30 on, alongside. Mark 1 is
+    seen by the direct view only, from frame 5: all of it unconfirmed. Mark 2, measured in
+    both views throughout, and mark 3, in neither, have nothing flagged."""
+    T, P = 40, 4
+    measured = np.ones((T, P, 2), bool)
+    measured[10:30, 0, 1] = False
+    measured[14:16, 0, 0] = measured[30, 0, 0] = False
+    measured[:, 1, 1] = False
+    measured[:5, 1, 0] = False
+    measured[:, 3] = False
+    out = unconfirmed_stretches(measured)
+    expected = np.zeros_like(measured)
+    expected[16:30, 0, 0] = True
+    expected[5:, 1, 0] = True
+    np.testing.assert_array_equal(out, expected)
+    # One frame alongside is enough: the other view's rays have met these (what is measured
+    # here is what the rays' checks kept).
+    measured[20, 0, 1] = True
+    assert not unconfirmed_stretches(measured)[16:30, 0, 0].any()
 
 
 def test_two_stretches_that_disagree_from_the_first_frame_are_both_flagged(rng):

@@ -287,8 +287,10 @@ def test_stretches_the_other_view_does_not_bear_out_are_flagged(config, lip, mon
     and ``max_stretch_gap_mm``) and flags exactly those: an implausible jump, NaN. It then
     asks ``disagreeing_pairs`` (given what is still measured, the cameras and
     ``max_gap_mm``) which frames' two measurements the rays do not join, and flags those in
-    both views (views disagree, NaN); nothing else changes."""
-    from lipphys.observe.status import DISAGREE
+    both views (views disagree, NaN); last ``unconfirmed_stretches`` (given what is still
+    measured) which stretches the other view never measured alongside, flagged unconfirmed,
+    NaN; nothing else changes."""
+    from lipphys.observe.status import DISAGREE, UNCONFIRMED
 
     marks = lip.nodes[lip.markers]
     frames, _ = _two_view_clip(marks, n_frames=40)
@@ -314,8 +316,15 @@ def test_stretches_the_other_view_does_not_bear_out_are_flagged(config, lip, mon
         out[30:33, 2] = True
         return out
 
+    def alone(measured):
+        asked.update(alone_measured=measured.copy())
+        out = np.zeros_like(measured)
+        out[35:38, 7, 0] = True
+        return out
+
     monkeypatch.setattr(track, "disagreeing_stretches", stray)
     monkeypatch.setattr(track, "disagreeing_pairs", apart)
+    monkeypatch.setattr(track, "unconfirmed_stretches", alone)
     rig = {"direct": "a camera", "mirror_flipped": "another"}
     out = track.track_footage(frames, 640, cfg, marks, cameras=rig, max_gap_mm=0.5)
     assert asked["cameras"] is rig and asked["max_gap_mm"] == cfg["max_stretch_gap_mm"]
@@ -327,8 +336,12 @@ def test_stretches_the_other_view_does_not_bear_out_are_flagged(config, lip, mon
     assert np.isnan(asked["pairs_uv"][10:20, 5, 1]).all()
     assert (out["status"][10:20, 5, 1] == JUMP).all() and np.isnan(out["uv"][10:20, 5, 1]).all()
     assert (out["status"][30:33, 2] == DISAGREE).all() and np.isnan(out["uv"][30:33, 2]).all()
+    still[30:33, 2] = False
+    np.testing.assert_array_equal(asked["alone_measured"], still)
+    assert (out["status"][35:38, 7, 0] == UNCONFIRMED).all()
+    assert np.isnan(out["uv"][35:38, 7, 0]).all()
     keep = np.ones(out["status"].shape, bool)
-    keep[10:20, 5, 1] = keep[30:33, 2] = False
+    keep[10:20, 5, 1] = keep[30:33, 2] = keep[35:38, 7, 0] = False
     np.testing.assert_array_equal(out["uv"][keep], plain["uv"][keep])
     np.testing.assert_array_equal(out["status"][keep], plain["status"][keep])
 

@@ -360,6 +360,42 @@ def disagreeing_stretches(uv, measured, cameras, max_gap_mm):
     return out
 
 
+def unconfirmed_stretches(measured):
+    """Stretches of a track that the other view never bears out: over all of them, the other
+    view does not measure the mark in any frame.
+
+    All ink dots look alike, and a subject's marks can lie off the model's layout, so a
+    label can slip onto a neighbour's dot (in the first frame, or where a lost mark is found
+    again); what tells a slip is the other view, whose rays through the same mark's dot
+    meet these (``disagreeing_stretches``, ``disagreeing_pairs``). A stretch (an unbroken
+    run of measurements, ``stretch_starts``) measured while the other view has lost the mark
+    throughout is never so checked: it may be on another mark's dot, and which is not known.
+    Nor can it be triangulated, so no 3D point is lost by not keeping it.
+
+    Parameters
+    ----------
+    measured : (T, P, 2) bool ndarray
+        What is measured after the rays' checks (a frame where both views measure a mark
+        is one where its two rays meet).
+
+    Returns
+    -------
+    (T, P, 2) bool ndarray
+        The measurements of the stretches that no frame of the other view bears out.
+    """
+    measured = np.asarray(measured, bool)
+    P = measured.shape[1]
+    both = measured.all(axis=2)
+    starts = stretch_starts(measured)
+    out = np.zeros_like(measured)
+    for v in range(2):
+        # One label per stretch, as in ``disagreeing_stretches``; 0 where unmeasured.
+        label = np.where(measured[:, :, v], starts[:, :, v] * P + np.arange(P) + 1, 0)
+        borne_out = np.unique(label[both])
+        out[:, :, v] = (label > 0) & ~np.isin(label, borne_out)
+    return out
+
+
 def disagreeing_pairs(uv, measured, cameras, max_gap_mm):
     """Frames where a mark's two measurements cannot both be on its dot: the rays through
     them pass farther apart than ``max_gap_mm`` (the triangulation's own test,

@@ -31,6 +31,7 @@ from lipphys.observe.agree import (
     disagreeing_pairs,
     disagreeing_stretches,
     most_agreeing,
+    unconfirmed_stretches,
 )
 from lipphys.observe.corrections import apply_corrections
 from lipphys.observe.dots import (
@@ -53,7 +54,7 @@ from lipphys.observe.layout import (
     layout_misfit,
     motion_neighbours,
 )
-from lipphys.observe.status import DISAGREE, GOOD, JUMP, LOST, OK, REACQUIRED
+from lipphys.observe.status import DISAGREE, GOOD, JUMP, LOST, OK, REACQUIRED, UNCONFIRMED
 
 log = logging.getLogger("lipphys")
 
@@ -830,7 +831,8 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
         does not bear out (``disagreeing_stretches``, at ``max_stretch_gap_mm``) is flagged
         an implausible jump, and a frame whose two measurements of a mark the rays do not
         join (``disagreeing_pairs``, at ``max_gap_mm``) is flagged in both views (views
-        disagree).
+        disagree), and a stretch of one view's track the other view never measures alongside
+        (``unconfirmed_stretches``) is flagged unconfirmed.
     max_gap_mm : float
         How far apart the rays through a mark's two dots may pass.
     workers : int
@@ -879,6 +881,14 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
                      "flagged in both views", int(apart.sum()), max_gap_mm)
         status[apart] = DISAGREE
         uv[apart] = np.nan
+        # Last, stretches the other view never measured alongside: no ray has checked their
+        # label, and none of them can be triangulated.
+        alone = unconfirmed_stretches(np.isin(status, GOOD))
+        if alone.any():
+            log.info("%d measurements in stretches the other view never bears out flagged "
+                     "unconfirmed", int(alone.sum()))
+        status[alone] = UNCONFIRMED
+        uv[alone] = np.nan
     apply_corrections(uv, status, corrections)
     return {"uv": uv, "score": score, "status": status,
             "views": np.array(VIEWS), "split": np.int64(split)}
