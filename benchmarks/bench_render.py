@@ -9,8 +9,9 @@ or the
 boxes around the face's projection, ``lipphys.synth.render.footage_boxes``); then the
 calibration images once (``render_calibration``), the whole ``film`` of the configured
 world (footage, video, sheet, scene) and its ``film_calibration`` (the
-``calibration_images`` rule). Writes ``results/bench/render.json``. Target (issue 12): 150
-frames in at most 10 s on the 2-core project machine.
+``calibration_images`` rule), and last what the rasterizer's multisampling costs as the
+triangles get smaller (``multisampling_cost``). Writes ``results/bench/render.json``.
+Target (issue 12): 150 frames in at most 10 s on the 2-core project machine.
 
     python benchmarks/bench_render.py
 """
@@ -52,6 +53,38 @@ def _window(truth, m, cfg):
     sizes, _ = footage_boxes(truth, geometry, SpeakerScene(cfg["render"], geometry), cam,
                              mirror)
     return "boxes " + ", ".join(f"{w} x {h}" for w, h in sizes)
+
+
+def multisampling_cost(samples, resolutions=(10, 40, 90, 180), repeats=15):
+    """What the rasterizer's multisampling costs as the triangles get smaller: one 500 x 500
+    window (one rasterizer thread, as each render worker has), a lit plane covering about
+    two fifths of it cut into ever more triangles, the median time of a render with and
+    without ``samples`` multisamples. Returns {triangles: {"0": ms, str(samples): ms}}."""
+    import pyvista as pv
+
+    os.environ["LP_NUM_THREADS"] = "1"
+    out = {}
+    for res in resolutions:
+        plane = pv.Plane(i_size=1.0, j_size=0.6, i_resolution=res,
+                         j_resolution=int(0.6 * res)).triangulate()
+        row = {}
+        for ms in (0, int(samples)):
+            pl = pv.Plotter(off_screen=True, window_size=(500, 500), lighting="none")
+            pl.render_window.SetMultiSamples(ms)
+            pl.add_mesh(plane, color="red", smooth_shading=True, specular=0.25)
+            pl.add_light(pv.Light(position=(0, 0, 5), light_type="scene light"))
+            pl.camera_position = [(0, 0, 2.2), (0, 0, 0), (0, 1, 0)]
+            seconds = []
+            for _ in range(3 + repeats):
+                plane.points = plane.points  # moved, as every frame's meshes are
+                t0 = time.perf_counter()
+                pl.ren_win.Render()
+                seconds.append(time.perf_counter() - t0)
+            pl.close()
+            row[str(ms)] = round(1000 * float(np.median(seconds[3:])), 2)
+        out[str(plane.n_cells)] = row
+        print("multisampling", plane.n_cells, "triangles", row, flush=True)
+    return out
 
 
 def main(out="results/bench/render.json"):
@@ -98,6 +131,9 @@ def main(out="results/bench/render.json"):
         film_calibration(base["rig"], base["render"], cal, base["seed"], tmp / "calibration",
                          threads=workers)
         result["film_calibration_s"] = round(time.perf_counter() - t0, 2)
+    # Last: it opens GL contexts in this process, which the forked workers above must not
+    # inherit.
+    result["multisampling_cost_ms"] = multisampling_cost(base["render"]["footage_multi_samples"])
     Path(out).parent.mkdir(parents=True, exist_ok=True)
     Path(out).write_text(json.dumps(result, indent=2) + "\n")
     print(json.dumps(result, indent=2))
