@@ -231,7 +231,7 @@ properties:
       normalize:
         type: object
         additionalProperties: false
-        required: [up, reference_frame, interpolate_pose]
+        required: [up, reference_frame, interpolate_pose, completion_max_rank]
         properties:
           up:
             description: "global up in the direct camera's frame [unit vector]"
@@ -241,6 +241,7 @@ properties:
             maxItems: 3
           reference_frame: {description: "frame the model is fitted to [index]", type: integer, minimum: 0}
           interpolate_pose: {description: "interpolate the head frame where a lip plane cannot be fitted [bool]", type: boolean}
+          completion_max_rank: {description: "highest rank of the clip's fit of the outer marks that fills a frame's missing ones for the lip planes, the rank chosen on held-out marks (0 = fit the planes to the marks the frame has) [count]", type: integer, minimum: 0, maximum: 30}
   model:
     description: Rest state, training and reconstruction (paper sections 4-5).
     type: object

@@ -50,7 +50,8 @@ def true_normalization(truth, scene, initial, normalize_cfg):
     """
     return normalize(true_points_camera_frame(truth, scene), initial["nodes"][initial["markers"]],
                      initial["upper_outer"], initial["lower_outer"], up=normalize_cfg["up"],
-                     reference_frame=normalize_cfg["reference_frame"])
+                     reference_frame=normalize_cfg["reference_frame"],
+                     completion_max_rank=normalize_cfg["completion_max_rank"])
 
 
 def true_model_shapes(truth, scene, initial, normalize_cfg, norm=None):

@@ -134,8 +134,91 @@ def interpolate_rotations(R, valid):
     return Slerp(idx, Rotation.from_matrix(R[idx]))(t).as_matrix()
 
 
+#: Hard-impute iterations of ``complete_low_rank`` at most, and the change (relative to the
+#: data's spread) below which it stops.
+COMPLETION_ITERATIONS, COMPLETION_TOL = 500, 1e-10
+#: Frames of each point held out, in one run, to choose the completion's rank, and the fixed
+#: stream the runs' starts are drawn from (the choice is the data's, the same every run).
+HELD_OUT_FRAMES, HELD_OUT_SEED = 20, 0
+
+
+def complete_low_rank(X, rank):
+    """Missing entries of a frames-by-coordinates matrix from its best rank-``rank`` fit
+    (hard impute: the missing entries start at their column's mean and are replaced by the
+    truncated SVD's values, around the column means, until they settle).
+
+    Parameters
+    ----------
+    X : (T, D) ndarray
+        NaN where missing.
+    rank : int
+
+    Returns
+    -------
+    (T, D) ndarray
+        ``X`` with its missing entries filled; a column with no entry stays NaN, and the
+        measured entries are returned as they are.
+    """
+    X = np.asarray(X, float)
+    miss = ~np.isfinite(X)
+    cols = ~miss.all(axis=0)
+    out = X.copy()
+    if not miss[:, cols].any() or rank <= 0:
+        return out
+    x, m = X[:, cols], miss[:, cols]
+    y = np.where(m, np.nanmean(x, axis=0), x)
+    scale = max(float(np.nanstd(x)), 1e-12)
+    for _ in range(COMPLETION_ITERATIONS):
+        mu = y.mean(axis=0)
+        U, S, Vt = np.linalg.svd(y - mu, full_matrices=False)
+        fit = (U[:, :rank] * S[:rank]) @ Vt[:rank] + mu
+        step = np.abs(fit[m] - y[m]).max()
+        y[m] = fit[m]
+        if step < COMPLETION_TOL * scale:
+            break
+    out[:, cols] = y
+    return out
+
+
+def completion_rank(points, max_rank):
+    """The rank (1 to ``max_rank``) whose completion best predicts measured points held out
+    as the tracker loses them: for each point, a run of ``HELD_OUT_FRAMES`` frames it was
+    measured in (its three coordinates together). A rank the data do not support fills
+    long holes freely (hard impute is then not unique), so the rank is chosen on holes like
+    the data's own, not set.
+
+    Parameters
+    ----------
+    points : (T, M, 3) ndarray
+        NaN where missing.
+    max_rank : int
+
+    Returns
+    -------
+    int
+        0 where nothing is missing or nothing can be held out.
+    """
+    points = np.asarray(points, float)
+    T, M, _ = points.shape
+    measured = np.isfinite(points).all(axis=-1)
+    if measured.all() or max_rank <= 0 or T <= HELD_OUT_FRAMES:
+        return 0
+    rng = np.random.default_rng(HELD_OUT_SEED)
+    held = np.zeros((T, M), bool)
+    for m, start in enumerate(rng.integers(0, T - HELD_OUT_FRAMES, M)):
+        held[start:start + HELD_OUT_FRAMES, m] = True
+    held &= measured
+    if not held.any():
+        return 0
+    trial = np.where(held[..., None], np.nan, points).reshape(T, -1)
+    target = points[held]
+    errors = [np.nanmean(((complete_low_rank(trial, rank).reshape(T, M, 3)[held] - target)
+                          ** 2).sum(axis=-1)) for rank in range(1, int(max_rank) + 1)]
+    return 1 + int(np.nanargmin(errors)) if np.isfinite(errors).any() else 0
+
+
 def normalize(xyz, model_marks, upper, lower, up=(0.0, -1.0, 0.0), reference_frame=0,
-              interpolate_pose=True):
+              interpolate_pose=True, completion_max_rank=0):
     """Normalize the clip's 3D marks into model coordinates.
 
     Parameters
@@ -153,6 +236,14 @@ def normalize(xyz, model_marks, upper, lower, up=(0.0, -1.0, 0.0), reference_fra
         Where a lip plane cannot be fitted (too few outer marks tracked), take the head frame
         from the neighbouring frames (head motion is slow and smooth) instead of dropping the
         frame; such frames are listed in ``pose_interpolated``.
+    completion_max_rank : int
+        Fit the lip planes to every outer mark, those missing in a frame filled from the
+        clip's low-rank fit of the outer marks' nose-relative coordinates (the head's
+        rotation and the lips' main gestures; ``complete_low_rank``, its rank chosen up to
+        this by ``completion_rank``); 0 fits them to the marks each frame has. Planes fitted
+        to a frame's own subset tilt with it: an outer mark lost in some frames turns those
+        frames' head frame, which the modes would then learn as motion of the lips. Only
+        the planes use the filled marks; ``markers`` keeps the measured ones.
 
     Returns
     -------
@@ -160,7 +251,8 @@ def normalize(xyz, model_marks, upper, lower, up=(0.0, -1.0, 0.0), reference_fra
         ``markers (T, 16, 3)`` in model coordinates; ``head_R (T, 3, 3)``, ``nose (T, 3)``
         (per-frame normalization); ``fit_R``, ``fit_scale``, ``fit_t`` (model -> normalized
         frame); ``fit_rms`` (normalized units, mm); ``valid (T,)``,
-        ``pose_interpolated (T,)``.
+        ``pose_interpolated (T,)``; ``completion_rank`` (0: the planes were fitted to each
+        frame's own marks).
     """
     xyz = np.asarray(xyz, float)
     up = np.asarray(up, float)
@@ -168,7 +260,13 @@ def normalize(xyz, model_marks, upper, lower, up=(0.0, -1.0, 0.0), reference_fra
     nose = xyz[:, NOSE]
     lips = xyz[:, :N_LIP_MARKS] - nose[:, None]
     side = np.sign(np.round(model_marks[:, 0], 9))
-    head_R = np.array([head_frame(lips[f], upper, lower, side, up) for f in range(T)])
+    planes = lips.copy()
+    outer = np.unique(np.concatenate([upper, lower]))
+    rank = completion_rank(lips[:, outer], completion_max_rank)
+    if rank > 0:
+        planes[:, outer] = complete_low_rank(lips[:, outer].reshape(T, -1),
+                                             rank).reshape(T, len(outer), 3)
+    head_R = np.array([head_frame(planes[f], upper, lower, side, up) for f in range(T)])
     has_pose = np.isfinite(head_R).all(axis=(1, 2))
     interpolated = np.zeros(T, dtype=bool)
     if interpolate_pose and has_pose.any() and not has_pose.all():
@@ -185,4 +283,4 @@ def normalize(xyz, model_marks, upper, lower, up=(0.0, -1.0, 0.0), reference_fra
     markers[~valid] = np.nan
     return {"markers": markers, "head_R": head_R, "nose": nose, "fit_R": R, "fit_scale": s,
             "fit_t": t, "fit_rms": np.float64(rms), "valid": valid,
-            "pose_interpolated": interpolated}
+            "pose_interpolated": interpolated, "completion_rank": np.int64(rank)}
