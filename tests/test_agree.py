@@ -85,6 +85,38 @@ def test_a_label_no_dot_mends_is_kept_and_named(view):
     assert not moved.any() and np.flatnonzero(disagree).tolist() == [5]
 
 
+def test_labels_a_view_s_fit_traded_far_off_are_mended_in_that_view_only():
+    """The mirror's layout fit (the worse) put the nose's label 100 px off on no dot and
+    mark 2's on the nose's dot, farther than the local mending reaches: each is moved to
+    the one dot of the mirror, held by no agreeing mark, whose ray meets its direct label.
+    Without the worse view named they are left, as is a mark with two such dots."""
+    cams, true = labelled()
+    start = true.copy()
+    start[1, 16] = true[1, 16] + [0.0, 100.0]
+    start[1, 2] = true[1, 16]
+    cand = [true[0], true[1]]
+    out, moved, disagree = agree_labels(start, cand, cams, MAX_GAP_MM, DIAMETER_PX,
+                                        RADIUS_PX, TAKEN_PX, worse_view=1)
+    np.testing.assert_allclose(out, true)
+    assert np.flatnonzero(moved).tolist() == [2, 16] and not disagree.any()
+    # Without a worse view named, the far labels stay, and disagree.
+    out, _, disagree = agree_labels(start, cand, cams, MAX_GAP_MM, DIAMETER_PX, RADIUS_PX,
+                                    TAKEN_PX)
+    np.testing.assert_array_equal(out, start)
+    assert np.flatnonzero(disagree).tolist() == [2, 16]
+    # A second dot on the nose's epipolar line (within the rays' gap): which is not known.
+    c1, c2, _ = rig()
+    nose = lip_marks()[16]
+    behind = nose + 15.0 * (nose - c1.centre) / np.linalg.norm(nose - c1.centre)
+    twin = c2.project(behind[None])[0][0]  # on the nose's epipolar line, 15 mm deeper
+    assert ray_gaps(cams, true[0, 16][None], twin[None])[0][0] <= MAX_GAP_MM
+    assert np.linalg.norm(twin - true[1, 16]) > RADIUS_PX
+    out, _, disagree = agree_labels(start, [true[0], np.vstack([true[1], twin])], cams,
+                                    MAX_GAP_MM, DIAMETER_PX, RADIUS_PX, TAKEN_PX,
+                                    worse_view=1)
+    assert disagree[16]
+
+
 def test_two_marks_are_mended_where_the_cheaper_way_of_one_would_block_the_other():
     """Mark a's direct label sits on a knot below its dot, mark b's on a's dot; b lies
     behind a as the mirror sees it (its mirror dot just above a's). The cheapest way to make

@@ -156,7 +156,8 @@ def most_agreeing(tries, cameras, model_marks, max_gap_mm, radius_px, taken_px):
         a, b = tries[0][i], tries[1][j]
         try:
             mended = agree_labels(np.stack([a[1], b[1]]), [a[3], b[3]], cameras, max_gap_mm,
-                                  (a[2] + b[2]) / 2, radius_px, taken_px)
+                                  (a[2] + b[2]) / 2, radius_px, taken_px,
+                                  worse_view=int(b[0] > a[0]))
         except ValueError as err:
             error = err
             continue
@@ -172,7 +173,8 @@ def most_agreeing(tries, cameras, model_marks, max_gap_mm, radius_px, taken_px):
     return (pick, *mended)
 
 
-def agree_labels(start, candidates, cameras, max_gap_mm, diameter_px, radius_px, taken_px):
+def agree_labels(start, candidates, cameras, max_gap_mm, diameter_px, radius_px, taken_px,
+                 worse_view=None):
     """Relabel the marks whose two views disagree, from each view's candidate dots.
 
     A mark disagrees when the rays through its two labels pass farther apart than a dot's
@@ -205,6 +207,9 @@ def agree_labels(start, candidates, cameras, max_gap_mm, diameter_px, radius_px,
         Farthest a mark's dot may lie from its layout label.
     taken_px : float
         A candidate this near a mark's label is the dot of that label.
+    worse_view : int, optional
+        The view whose labelling fits the layout worse: a mark the local mending leaves may
+        then have its label in that view moved to a dot farther off (``_mend_far``).
 
     Returns
     -------
@@ -250,8 +255,37 @@ def agree_labels(start, candidates, cameras, max_gap_mm, diameter_px, radius_px,
     for p, (i, j) in _mend_most(ways).items():
         labels[0, p], labels[1, p] = pools[0][i], pools[1][j]
         bad[p] = False
+    if worse_view is not None:
+        _mend_far(labels, bad, pools, cameras, max_gap_mm, taken_px, worse_view)
     moved = (labels != np.asarray(start, float)).any(axis=(0, 2))
     return labels, moved, bad
+
+
+def _mend_far(labels, bad, pools, cameras, max_gap_mm, taken_px, move):
+    """Mend, in place, the marks still disagreeing that have a single way anywhere in view
+    ``move`` (the view whose layout fit is the worse): its label moved to the one dot of
+    that view, held by no agreeing mark, whose ray meets the other view's label within
+    ``max_gap_mm``. A view's layout fit can put labels farther from their dots than the
+    local mending reaches, trading dots among themselves (one clip's mirror view had the
+    nose's label 100 px off, on no dot, and another mark's on the nose's dot: the nose was
+    then lost in every frame, and no frame could be normalized). Where a mark has several
+    ways, or two marks would take one dot, which is right is not known, and they are left."""
+    ways = {}
+    keep = 1 - move
+    held = labels[move][~bad]
+    free = pools[move][(np.linalg.norm(pools[move][:, None] - held[None], axis=2)
+                        >= taken_px).all(axis=1)]
+    for p in np.flatnonzero(bad) if len(free) else []:
+        pair = [None, None]
+        pair[keep] = np.broadcast_to(labels[keep, p], free.shape)
+        pair[move] = free
+        found = free[ray_gaps(cameras, *pair)[0] <= max_gap_mm]
+        if len(found) == 1:
+            ways[int(p)] = found[0]
+    for p, dot in ways.items():
+        if not any(q != p and np.linalg.norm(d - dot) < taken_px for q, d in ways.items()):
+            labels[move, p] = dot
+            bad[p] = False
 
 
 def _mend_most(ways):

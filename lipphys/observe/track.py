@@ -747,6 +747,7 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
         their labels fit no layout of the marks.
     """
     W = views[0].shape[1]
+    whole_view = np.array([[0.0, 0.0], [W - 1.0, views[0].shape[0] - 1.0]])
     tries, maps = [], []
     for v, img in enumerate(views):
         edge = split if v == 0 else W - 1 - split
@@ -763,9 +764,10 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
             if (size, centring) not in inks:
                 inks[size, centring] = ink_map(img, size), ink_ratio_map(img, centring)
             labels = centre_dots(*inks[size, centring], labels, diameter)
-            # The candidates to relabel from, centred as the labels are.
+            # The candidates to relabel from, over the whole view: a label the layout fit put
+            # far from its dot (the nose, 100 px off) is mended from the other view's rays.
             dots = None if cameras is None else centre_dots(
-                *inks[size, centring], frame_dots(img, labels, size, cfg["dot_contrast"],
+                *inks[size, centring], frame_dots(img, whole_view, size, cfg["dot_contrast"],
                                                   cfg["first_line_ratio"])[0], diameter)
             view_tries.append((misfit, labels, diameter, dots))
             view_maps.append((size, inks[size, centring][0]))
