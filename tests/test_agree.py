@@ -85,11 +85,13 @@ def test_a_label_no_dot_mends_is_kept_and_named(view):
     assert not moved.any() and np.flatnonzero(disagree).tolist() == [5]
 
 
-def test_labels_a_view_s_fit_traded_far_off_are_mended_in_that_view_only():
+def test_a_nose_label_the_worse_view_put_far_off_is_mended_in_that_view_only():
     """The mirror's layout fit (the worse) put the nose's label 100 px off on no dot and
-    mark 2's on the nose's dot, farther than the local mending reaches: each is moved to
-    the one dot of the mirror, held by no agreeing mark, whose ray meets its direct label.
-    Without the worse view named they are left, as is a mark with two such dots."""
+    mark 2's on the nose's dot, farther than the local mending reaches: the nose is moved
+    to the one dot of the mirror, held by no agreeing mark, whose ray meets its direct
+    label; mark 2, a lip mark, is left disagreeing (a lip dot so far off could be a
+    neighbour's). Without the worse view named the nose is left, as it is with two such
+    dots."""
     cams, true = labelled()
     start = true.copy()
     start[1, 16] = true[1, 16] + [0.0, 100.0]
@@ -97,8 +99,10 @@ def test_labels_a_view_s_fit_traded_far_off_are_mended_in_that_view_only():
     cand = [true[0], true[1]]
     out, moved, disagree = agree_labels(start, cand, cams, MAX_GAP_MM, DIAMETER_PX,
                                         RADIUS_PX, TAKEN_PX, worse_view=1)
-    np.testing.assert_allclose(out, true)
-    assert np.flatnonzero(moved).tolist() == [2, 16] and not disagree.any()
+    expected = true.copy()
+    expected[1, 2] = start[1, 2]
+    np.testing.assert_allclose(out, expected)
+    assert np.flatnonzero(moved).tolist() == [16] and np.flatnonzero(disagree).tolist() == [2]
     # Without a worse view named, the far labels stay, and disagree.
     out, _, disagree = agree_labels(start, cand, cams, MAX_GAP_MM, DIAMETER_PX, RADIUS_PX,
                                     TAKEN_PX)

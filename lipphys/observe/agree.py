@@ -17,6 +17,7 @@ import itertools
 
 import numpy as np
 
+from lipphys.core.marks import NOSE
 from lipphys.observe.triangulate import closest_point, pixel_rays
 
 #: Ways to mend one mark that are weighed (the cheapest): the marks that disagree are few,
@@ -124,10 +125,12 @@ def most_agreeing(tries, cameras, model_marks, max_gap_mm, radius_px, taken_px):
     Each view is labelled several ways (``lipphys.observe.layout.first_frame_tries``: top-hat
     sizes and kinds of candidate); alone, the best fit of the layout wins, but a
     slipped label fits the layout nearly as well as the right one. Every pair of a direct
-    and a mirror labelling is mended (``agree_labels``); kept are the pairs whose views
-    still disagree on the fewest marks, of these the labelling whose triangulated marks lie
-    nearest the marker layout (``layout_residual_mm``), and of the pairs that label the same
-    dots as it (every mark within ``taken_px``) the one whose layout fits the views best.
+    and a mirror labelling is mended (``agree_labels``; the nose farther off too, in the view whose
+    layout fit is the worse, where the marks then fit the layout no worse); kept are the
+    pairs whose views still disagree on the fewest marks, of these the labelling whose
+    triangulated marks lie nearest the marker layout (``layout_residual_mm``), and of the
+    pairs that label the same dots as it (every mark within ``taken_px``) the one whose
+    layout fits the views best.
 
     Parameters
     ----------
@@ -154,13 +157,20 @@ def most_agreeing(tries, cameras, model_marks, max_gap_mm, radius_px, taken_px):
     found, error = [], None
     for i, j in itertools.product(range(len(tries[0])), range(len(tries[1]))):
         a, b = tries[0][i], tries[1][j]
+        args = (np.stack([a[1], b[1]]), [a[3], b[3]], cameras, max_gap_mm,
+                (a[2] + b[2]) / 2, radius_px, taken_px)
         try:
-            mended = agree_labels(np.stack([a[1], b[1]]), [a[3], b[3]], cameras, max_gap_mm,
-                                  (a[2] + b[2]) / 2, radius_px, taken_px,
-                                  worse_view=int(b[0] > a[0]))
+            mended = agree_labels(*args)
         except ValueError as err:
             error = err
             continue
+        # The far mends are kept where the marks then fit the layout no worse: two dots far
+        # apart can meet on the rays by chance, and such a pair puts its mark off the lips.
+        far = agree_labels(*args, worse_view=int(b[0] > a[0]))
+        if far[2].sum() < mended[2].sum() and (layout_residual_mm(cameras, far[0], model_marks)
+                                                <= layout_residual_mm(cameras, mended[0],
+                                                                      model_marks)):
+            mended = far
         found.append(((i, j), a[0] + b[0], mended))
     if not found:
         raise error
@@ -262,20 +272,20 @@ def agree_labels(start, candidates, cameras, max_gap_mm, diameter_px, radius_px,
 
 
 def _mend_far(labels, bad, pools, cameras, max_gap_mm, taken_px, move):
-    """Mend, in place, the marks still disagreeing that have a single way anywhere in view
-    ``move`` (the view whose layout fit is the worse): its label moved to the one dot of
-    that view, held by no agreeing mark, whose ray meets the other view's label within
+    """Mend, in place, the nose where it still disagrees and has a single way anywhere in
+    view ``move`` (the view whose layout fit is the worse): its label moved to the one dot
+    of that view, held by no agreeing mark, whose ray meets the other view's label within
     ``max_gap_mm``. A view's layout fit can put labels farther from their dots than the
-    local mending reaches, trading dots among themselves (one clip's mirror view had the
-    nose's label 100 px off, on no dot, and another mark's on the nose's dot: the nose was
-    then lost in every frame, and no frame could be normalized). Where a mark has several
-    ways, or two marks would take one dot, which is right is not known, and they are left."""
+    local mending reaches (one clip's mirror view had the nose's label 100 px off, on no
+    dot: the nose was then lost in every frame, and no frame could be normalized). The nose
+    stands alone above the lips; a lip mark's dot so far off could be a neighbour's, whose
+    rays meet by chance as often as not, and is left. So is a nose with several such dots."""
     ways = {}
     keep = 1 - move
     held = labels[move][~bad]
     free = pools[move][(np.linalg.norm(pools[move][:, None] - held[None], axis=2)
                         >= taken_px).all(axis=1)]
-    for p in np.flatnonzero(bad) if len(free) else []:
+    for p in [NOSE] if bad[NOSE] and len(free) else []:
         pair = [None, None]
         pair[keep] = np.broadcast_to(labels[keep, p], free.shape)
         pair[move] = free
