@@ -125,12 +125,12 @@ def most_agreeing(tries, cameras, model_marks, max_gap_mm, radius_px, taken_px):
     Each view is labelled several ways (``lipphys.observe.layout.first_frame_tries``: top-hat
     sizes and kinds of candidate); alone, the best fit of the layout wins, but a
     slipped label fits the layout nearly as well as the right one. Every pair of a direct
-    and a mirror labelling is mended (``agree_labels``; the nose farther off too, in the view whose
-    layout fit is the worse, where the marks then fit the layout no worse); kept are the
-    pairs whose views still disagree on the fewest marks, of these the labelling whose
-    triangulated marks lie nearest the marker layout (``layout_residual_mm``), and of the
-    pairs that label the same dots as it (every mark within ``taken_px``) the one whose
-    layout fits the views best.
+    and a mirror labelling is mended (``agree_labels``; the nose farther off too, in the
+    view whose layout fit is the worse, where the marks then fit the layout no worse);
+    kept are the pairs whose views still disagree on the fewest marks, of these the
+    labelling whose triangulated marks lie nearest the marker layout
+    (``layout_residual_mm``), and of the pairs that label the same dots as it (every mark
+    within ``taken_px``) the one whose layout fits the views best.
 
     Parameters
     ----------
@@ -218,8 +218,9 @@ def agree_labels(start, candidates, cameras, max_gap_mm, diameter_px, radius_px,
     taken_px : float
         A candidate this near a mark's label is the dot of that label.
     worse_view : int, optional
-        The view whose labelling fits the layout worse: a mark the local mending leaves may
-        then have its label in that view moved to a dot farther off (``_mend_far``).
+        The view whose labelling fits the layout worse: where the local mending leaves the
+        nose disagreeing, its label in that view may then be moved to a dot farther off
+        (``_mend_far``).
 
     Returns
     -------
@@ -280,22 +281,18 @@ def _mend_far(labels, bad, pools, cameras, max_gap_mm, taken_px, move):
     dot: the nose was then lost in every frame, and no frame could be normalized). The nose
     stands alone above the lips; a lip mark's dot so far off could be a neighbour's, whose
     rays meet by chance as often as not, and is left. So is a nose with several such dots."""
-    ways = {}
-    keep = 1 - move
+    if not bad[NOSE]:
+        return
     held = labels[move][~bad]
     free = pools[move][(np.linalg.norm(pools[move][:, None] - held[None], axis=2)
                         >= taken_px).all(axis=1)]
-    for p in [NOSE] if bad[NOSE] and len(free) else []:
-        pair = [None, None]
-        pair[keep] = np.broadcast_to(labels[keep, p], free.shape)
-        pair[move] = free
-        found = free[ray_gaps(cameras, *pair)[0] <= max_gap_mm]
-        if len(found) == 1:
-            ways[int(p)] = found[0]
-    for p, dot in ways.items():
-        if not any(q != p and np.linalg.norm(d - dot) < taken_px for q, d in ways.items()):
-            labels[move, p] = dot
-            bad[p] = False
+    pair = [None, None]
+    pair[1 - move] = np.broadcast_to(labels[1 - move, NOSE], free.shape)
+    pair[move] = free
+    found = free[ray_gaps(cameras, *pair)[0] <= max_gap_mm] if len(free) else free
+    if len(found) == 1:
+        labels[move, NOSE] = found[0]
+        bad[NOSE] = False
 
 
 def _mend_most(ways):
