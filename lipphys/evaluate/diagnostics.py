@@ -102,6 +102,8 @@ def observation_diagnostics(truth, scene, tracks, cameras, points, normalized, m
         "normalization": {
             "model_fit_rms_mm": float(normalized["fit_rms"]),
             "rms_vs_true_normalization_model_units": float(np.sqrt(np.nanmean(d_norm ** 2))),
+            # The rank of the outer marks' fit the lip planes were completed with (0: none).
+            "completion_rank": int(normalized["completion_rank"]),
         },
         # Not an observation stage: the performance's own motion (the world's statistics).
         "speaker_motion": speaker_motion(truth, model["markers"]),
