@@ -119,9 +119,9 @@ observe:
     up: [0.0, -1.0, 0.0]     # global up in the direct camera's frame (image rows run down)
     reference_frame: 0       # frame the model is fitted to (paper: the first)
     interpolate_pose: true   # head frame from neighbouring frames where a lip plane fails
-    completion_max_rank: 8   # lip planes fitted to every outer mark, the missing filled from
-                             # the clip's low-rank fit (rank chosen up to this on held-out
-                             # marks); 0: planes fitted to each frame's own marks
+    completion_max_rank: 0   # > 0: lip planes fitted to every outer mark, the missing filled
+                             # from the clip's low-rank fit (rank chosen up to this on held-out
+                             # marks; 8 for the independent subject); 0: each frame's own marks
 
 model:
   rest_frame: 0       # frame whose marks define the rest state (re-linearization point)
