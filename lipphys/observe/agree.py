@@ -164,13 +164,13 @@ def most_agreeing(tries, cameras, model_marks, max_gap_mm, radius_px, taken_px):
         except ValueError as err:
             error = err
             continue
-        # The far mends are kept where the marks then fit the layout no worse: two dots far
-        # apart can meet on the rays by chance, and such a pair puts its mark off the lips.
-        far = agree_labels(*args, worse_view=int(b[0] > a[0]))
-        if far[2].sum() < mended[2].sum() and (layout_residual_mm(cameras, far[0], model_marks)
-                                                <= layout_residual_mm(cameras, mended[0],
-                                                                      model_marks)):
-            mended = far
+        # Where the nose still disagrees, its far mend is kept if the marks then fit the
+        # layout no worse: two dots far apart can meet on the rays by chance.
+        if mended[2][NOSE]:
+            far = agree_labels(*args, worse_view=int(b[0] > a[0]))
+            if not far[2][NOSE] and (layout_residual_mm(cameras, far[0], model_marks)
+                                     <= layout_residual_mm(cameras, mended[0], model_marks)):
+                mended = far
         found.append(((i, j), a[0] + b[0], mended))
     if not found:
         raise error
@@ -351,6 +351,23 @@ def stretch_starts(measured):
     return np.where(measured, np.maximum.accumulate(np.where(begins, frame, -1), axis=0), -1)
 
 
+def stretch_labels(measured):
+    """One label per stretch of each view's track (``stretch_starts``): its first frame and
+    its mark, the same number in every frame of it; 0 where unmeasured.
+
+    Parameters
+    ----------
+    measured : (T, P, 2) bool ndarray
+
+    Returns
+    -------
+    (T, P, 2) int ndarray
+    """
+    measured = np.asarray(measured, bool)
+    P = measured.shape[1]
+    return np.where(measured, stretch_starts(measured) * P + np.arange(P)[:, None] + 1, 0)
+
+
 def disagreeing_stretches(uv, measured, cameras, max_gap_mm):
     """Stretches of a track that the other view's track of the same mark does not bear out.
 
@@ -387,11 +404,10 @@ def disagreeing_stretches(uv, measured, cameras, max_gap_mm):
     both = measured.all(axis=2)
     gap = ray_gaps(cameras, uv[:, :, 0].reshape(-1, 2), uv[:, :, 1].reshape(-1, 2))[0]
     gap = gap.reshape(T, P)
-    starts = stretch_starts(measured)
+    labels = stretch_labels(measured)
     out = np.zeros_like(measured)
     for v in range(2):
-        # One label per stretch: its first frame and its mark; 0 where unmeasured.
-        label = np.where(measured[:, :, v], starts[:, :, v] * P + np.arange(P) + 1, 0)
+        label = labels[:, :, v]
         compared = np.where(both, label, 0)
         ids = np.unique(compared[compared > 0])
         if not len(ids):
@@ -425,13 +441,11 @@ def unconfirmed_stretches(measured):
         The measurements of the stretches that no frame of the other view bears out.
     """
     measured = np.asarray(measured, bool)
-    P = measured.shape[1]
     both = measured.all(axis=2)
-    starts = stretch_starts(measured)
+    labels = stretch_labels(measured)
     out = np.zeros_like(measured)
     for v in range(2):
-        # One label per stretch, as in ``disagreeing_stretches``; 0 where unmeasured.
-        label = np.where(measured[:, :, v], starts[:, :, v] * P + np.arange(P) + 1, 0)
+        label = labels[:, :, v]
         borne_out = np.unique(label[both])
         out[:, :, v] = (label > 0) & ~np.isin(label, borne_out)
     return out
