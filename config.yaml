@@ -130,6 +130,10 @@ model:
   noise_var: auto     # LLSE observation-noise variance [model units^2], or auto: the variance
                       # per DOF the kept modes leave unexplained (probabilistic PCA)
 
+evaluate:
+  ink_frame_step: 10  # every n-th frame rendered again to find where each mark's ink is seen
+                      # (observe/ink_centres.npz; diagnostics.json: tracking_vs_ink)
+
 beyond:               # section 6.1 (lipphys.evaluate.beyond); results/metrics/beyond.json
   splits:             # motion classes held out of training, each reconstructed by every prior
     labiodental: [f, v]

@@ -155,3 +155,18 @@ def test_observation_chain_meets_its_targets(pipeline):
         assert d["tracking"][view]["unflagged_over_2px"] == 0, view
     assert abs(d["calibration"]["focal_error_percent"]) <= 1.0
     assert d["triangulation"]["rms_error_mm"] <= 0.5
+
+
+def test_the_tracking_error_is_split_at_the_ink_the_views_show(pipeline, config):
+    """The diagnostics carry where the ink is seen (``ink_centres``): on the model's own
+    subject, whose dots are flat discs, the visible ink lies on the marks' projections, so
+    the tracker's error against the ink seen is its error against the truth."""
+    d = load_json(pipeline / "results/observe/diagnostics.json")
+    step = config["evaluate"]["ink_frame_step"]
+    assert config["speaker"]["subject"] == "model"
+    for view in ("direct", "mirror"):
+        ink = d["tracking_vs_ink"][view]
+        assert ink["frames"] == len(range(0, config["speaker"]["n_frames"], step))
+        assert ink["ink_offset_rms_px"] < 0.15 and ink["ink_offset_worst_px"] < 0.35, view
+        assert ink["point_frames"] > 0.8 * 17 * ink["frames"], view
+        assert abs(ink["vs_ink_rms_px"] - ink["rms_px"]) < ink["ink_offset_rms_px"], view

@@ -68,7 +68,9 @@ def test_study_rows_carry_table1_and_the_observation_figures(tmp_path):
     mirror = {"rms_px": 0.7, "worst_px": 3.0, "unflagged_over_2px": 12}
     diag = {"tracking": {"direct": direct, "mirror": mirror},
             "calibration": {"focal_error_percent": -0.1},
-            "triangulation": {"rms_error_mm": 0.3, "triangulated_fraction": 0.9}}
+            "triangulation": {"rms_error_mm": 0.3, "triangulated_fraction": 0.9},
+            "tracking_vs_ink": {"direct": {"ink_offset_rms_px": 0.06, "vs_ink_rms_px": 0.38},
+                                "mirror": {"ink_offset_rms_px": 0.65, "vs_ink_rms_px": 0.41}}}
     rows = study_rows(["seed-1", "model.n_modes=5"], [metrics] * 2, [diag] * 2)
     assert [(r["key"], r["value"]) for r in rows] == [("seed", "1"), ("model.n_modes", "5")]
     assert rows[0]["xy_full"] == pytest.approx(6e-3)
@@ -79,6 +81,10 @@ def test_study_rows_carry_table1_and_the_observation_figures(tmp_path):
     assert rows[1]["triangulation_rms_mm"] == 0.3 and rows[1]["triangulated_fraction"] == 0.9
     assert (rows[0]["unflagged_over_2px_direct"], rows[0]["unflagged_over_2px_mirror"]) == (0, 12)
     assert rows[0]["tracking_rms_mirror_px"] == 0.7
+    assert (rows[1]["ink_offset_rms_direct_px"],
+            rows[1]["ink_offset_rms_mirror_px"]) == (0.06, 0.65)
+    assert (rows[0]["tracking_vs_ink_rms_direct_px"],
+            rows[0]["tracking_vs_ink_rms_mirror_px"]) == (0.38, 0.41)
     write_rows(tmp_path / "s.csv", rows)
     lines = (tmp_path / "s.csv").read_text().splitlines()
     assert len(lines) == 3 and lines[0].startswith("point,key,value,variance_explained")

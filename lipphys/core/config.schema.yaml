@@ -256,6 +256,16 @@ properties:
         oneOf:
           - {type: number, minimum: 0}
           - {const: auto}
+  evaluate:
+    description: "Scoring against the synthetic truth (evaluation side only)"
+    type: object
+    additionalProperties: false
+    required: [ink_frame_step]
+    properties:
+      ink_frame_step:
+        description: "every n-th frame of the clip is rendered again, without noise, once without the ink and once with it black, to find the visible centre of every mark's dot in both views (observe/ink_centres.npz), against which diagnostics.json splits the tracking error [frames, >= 1]"
+        type: integer
+        minimum: 1
   beyond:
     description: "Beyond the paper (section 6.1): the combined learned + physical prior, held-out motion classes, training that goes on, posterior uncertainty and model metrics"
     type: object

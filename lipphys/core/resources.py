@@ -18,6 +18,7 @@ MEASURED = {
     "calibration_images": (5.0, 485, 1),
     "calibrate": (6.3, 159, 1), "track": (5.2, 350, 1), "triangulate": (0.23, 80, 1),
     "normalize": (0.57, 83, 1), "diagnostics": (0.63, 82, 1), "rest_state": (0.38, 80, 1),
+    "ink_centres": (5.7, 460, 1),
     "deform": (0.40, 80, 1), "learn": (0.16, 80, 1), "evaluate": (0.57, 88, 1),
     "beyond_split": (2.5, 200, 1), "beyond": (6.0, 250, 1), "beyond_figures": (3.0, 250, 1),
     "views3d": (3.0, 300, 1), "subject": (7.7, 400, 1),

@@ -6,6 +6,7 @@ import numpy as np
 
 from lipphys.core.geometry import Camera, similarity_fit
 from lipphys.core.marks import VIEWS
+from lipphys.evaluate.ink import ink_errors
 from lipphys.evaluate.motion import speaker_motion
 from lipphys.evaluate.truth import (
     true_normalization,
@@ -79,17 +80,19 @@ def _similarity_aligned_error(est, true):
 
 
 def observation_diagnostics(truth, scene, tracks, cameras, points, normalized, model,
-                            normalize_cfg):
+                            normalize_cfg, ink=None):
     """Everything ``diagnostics.json`` reports (the targets are in the README).
 
-    ``model`` is the initial model (the one the ``normalize`` rule fits to the data).
+    ``model`` is the initial model (the one the ``normalize`` rule fits to the data);
+    ``ink`` the ``ink_centres`` rule's output (``frames``, ``centres``), which splits the
+    tracking error at the ink the views show (``tracking_vs_ink``; left out without it).
     """
     true_cam = true_points_camera_frame(truth, scene)
     err3d = np.linalg.norm(points["xyz"] - true_cam, axis=-1)
     finite = np.isfinite(err3d)
     true_norm = true_normalization(truth, scene, model, normalize_cfg)
     d_norm = np.linalg.norm(normalized["markers"] - true_norm["markers"], axis=-1)
-    return {
+    out = {
         "tracking": tracking_errors(tracks, truth, scene),
         "calibration": calibration_errors(cameras, scene),
         "triangulation": {
@@ -108,3 +111,7 @@ def observation_diagnostics(truth, scene, tracks, cameras, points, normalized, m
         # Not an observation stage: the performance's own motion (the world's statistics).
         "speaker_motion": speaker_motion(truth, model["markers"]),
     }
+    if ink is not None:
+        out["tracking_vs_ink"] = ink_errors(np.asarray(ink["centres"]), ink["frames"], tracks,
+                                            truth, scene)
+    return out

@@ -118,6 +118,8 @@ class TwoViewRenderer:
                                  f"{W}x{H} image")
             self.default_boxes = None
         self.plotters = []
+        # Each mesh's actor in every window, by the mesh (``actors_of``).
+        self._actors = {}
         s = self.supersample
         for (w, h) in self.sizes:
             pl = pv.Plotter(off_screen=True, window_size=(s * w, s * h), lighting="none")
@@ -133,6 +135,7 @@ class TwoViewRenderer:
                     # bilinear filtering costs six times as much per frame).
                     props = dict(props, texture=pv.Texture(props["texture"]))
                 actor = pl.add_mesh(poly_data, **props)
+                self._actors.setdefault(id(poly_data), []).append(actor)
                 if pushed_back and pushed_back[0]:
                     mapper = actor.GetMapper()
                     mapper.SetResolveCoincidentTopologyToPolygonOffset()
@@ -141,6 +144,10 @@ class TwoViewRenderer:
                 pl.add_light(pv.Light(position=pos, focal_point=(0, 0, 0), intensity=intensity,
                                       light_type="scene light"))
             self.plotters.append(pl)
+
+    def actors_of(self, poly_data):
+        """The actors showing ``poly_data`` (one of the meshes given), one per window."""
+        return self._actors[id(poly_data)]
 
     def render(self, boxes=None):
         """The raw frame: the mirror's outline from the (flipped-back) mirror view, the rest
@@ -480,6 +487,24 @@ def footage_boxes(truth, geometry, scene, camera, mirror):
     return board_boxes(camera, mirror, points)
 
 
+def _footage_renderer(truth, camera, mirror, cfg, marker_nodes, seed, boxed):
+    """The clip's scene, its renderer and each frame's boxes (None for the whole image), as
+    ``render_footage`` renders them."""
+    geometry = LipGeometry(truth, marker_nodes)
+    scene = SpeakerScene(cfg, geometry, seed)
+    boxed = geometry.anatomical if boxed is None else boxed
+    sizes, boxes = footage_boxes(truth, geometry, scene, camera, mirror) if boxed else (None, None)
+    renderer = TwoViewRenderer(camera, mirror, scene.actors(), cfg,
+                               multi_samples=cfg["footage_multi_samples"], box_sizes=sizes)
+    return geometry, scene, renderer, boxes
+
+
+def _pose_frame(scene, geometry, truth, f):
+    lips = geometry.lips(f)
+    scene.set_pose(lips, truth["head_R"][f], truth["head_t"][f], truth["nose_head"],
+                   *geometry.marks(f, lips), truth["mouth_occluded"][f, :N_LIP_MARKS, 0])
+
+
 def render_footage(truth, camera, mirror, cfg, marker_nodes, seed, frames=None, boxed=None):
     """Render, degrade and yield the clip's frames.
 
@@ -507,24 +532,63 @@ def render_footage(truth, camera, mirror, cfg, marker_nodes, seed, frames=None, 
     ------
     (H, W, 3) uint8 ndarray
     """
-    geometry = LipGeometry(truth, marker_nodes)
-    scene = SpeakerScene(cfg, geometry, seed)
-    boxed = geometry.anatomical if boxed is None else boxed
-    sizes, boxes = footage_boxes(truth, geometry, scene, camera, mirror) if boxed else (None, None)
-    renderer = TwoViewRenderer(camera, mirror, scene.actors(), cfg,
-                               multi_samples=cfg["footage_multi_samples"], box_sizes=sizes)
+    geometry, scene, renderer, boxes = _footage_renderer(truth, camera, mirror, cfg,
+                                                         marker_nodes, seed, boxed)
     n = len(truth["head_R"])
     try:
         for f in range(n) if frames is None else frames:
-            lips = geometry.lips(f)
-            scene.set_pose(lips, truth["head_R"][f], truth["head_t"][f], truth["nose_head"],
-                           *geometry.marks(f, lips), truth["mouth_occluded"][f, :N_LIP_MARKS, 0])
-            box = boxes[f] if boxed else None
+            _pose_frame(scene, geometry, truth, f)
+            box = boxes[f] if boxes is not None else None
             regions = renderer.regions(box)
             background = (renderer.blurred_background(cfg["blur_sigma_px"])
                           if regions is not None and cfg["blur_sigma_px"] > 0 else None)
             yield degrade(renderer.render(box), cfg["blur_sigma_px"], cfg["noise_sigma"],
                           stage_rng(seed, f"render-frame-{f}"), regions, background)
+    finally:
+        renderer.close()
+
+
+#: Grey level of the frame without ink below which a pixel's ink coverage is not measured
+#: (``ink_coverage``): the open mouth, where the ratio is noise; no ink lies there.
+COVERAGE_MIN_GREY = 4.0
+#: Weights of the grey level in which coverage is measured (ITU-R BT.601 luma, the JPEG's).
+LUMA_WEIGHTS = (0.299, 0.587, 0.114)
+
+
+def ink_coverage(truth, camera, mirror, cfg, marker_nodes, seed, frames):
+    """Yield, for each frame, what share of each pixel the ink dots cover as the camera sees
+    them: the frame as the footage renders it (same scene, windows and multisampling, no
+    blur or noise) once without the ink and once with it black and without highlights, and
+    one less the ratio of the two, (H, W) float32 in [0, 1]. Where the lips hide part of a
+    dot, that part covers nothing; a dot's edge pixels cover part. For scoring only: where
+    the ink is *seen* (``lipphys.evaluate.ink``), which on curved lips is not where its
+    mark projects.
+
+    Parameters as ``render_footage``; ``frames`` : iterable of int.
+    """
+    geometry, scene, renderer, boxes = _footage_renderer(truth, camera, mirror, cfg,
+                                                         marker_nodes, seed, None)
+    ink = renderer.actors_of(scene.dots)
+    luma = np.asarray(LUMA_WEIGHTS, np.float32)
+    try:
+        for f in frames:
+            _pose_frame(scene, geometry, truth, f)
+            box = boxes[f] if boxes is not None else None
+            specular = [a.GetProperty().GetSpecular() for a in ink]
+            for a in ink:
+                a.SetVisibility(False)
+            bare = renderer.render(box) @ luma
+            scene.dots.point_data["shade"] = np.zeros((scene.dots.n_points, 3), np.uint8)
+            for a in ink:
+                a.SetVisibility(True)
+                a.GetProperty().SetSpecular(0.0)
+            inked = renderer.render(box) @ luma
+            for a, s in zip(ink, specular, strict=True):
+                a.GetProperty().SetSpecular(s)
+            lit = bare > COVERAGE_MIN_GREY
+            cover = np.zeros(bare.shape, np.float32)
+            cover[lit] = np.clip(1.0 - inked[lit] / bare[lit], 0.0, 1.0)
+            yield cover
     finally:
         renderer.close()
 

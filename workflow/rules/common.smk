@@ -27,6 +27,7 @@ REL = {
     "points": "observe/points3d.npz",
     "normalized": "observe/normalized.npz",
     "diagnostics": "observe/diagnostics.json",
+    "ink_centres": "observe/ink_centres.npz",
     "displacements": "train/displacements.npz",
     "modes": "train/modes.npz",
     "table1": "metrics/table1.csv",

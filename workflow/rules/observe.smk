@@ -90,6 +90,32 @@ rule normalize:
         "../scripts/normalize.py"
 
 
+rule ink_centres:
+    # Evaluation side: where each mark's ink is seen in both views (the visible centre of its
+    # dot, on every ink_frame_step-th frame rendered again without noise), against which the
+    # diagnostics split the tracking error.
+    input:
+        code=code("ink_centres.py"),
+        truth=P("truth"),
+        scene=P("scene"),
+        mesh=P("mesh"),
+    output:
+        centres=P("ink_centres"),
+    log:
+        log_of("ink_centres"),
+    benchmark:
+        bench_of("ink_centres")
+    threads: threads_of("ink_centres")
+    resources: **res("ink_centres")
+    params:
+        render=cfg("render"),
+        seed=cfg("seed"),
+        split=cfg("observe", "split_column"),
+        step=cfg("evaluate", "ink_frame_step"),
+    script:
+        "../scripts/ink_centres.py"
+
+
 rule diagnostics:
     # Evaluation side: compares every observation stage with the synthetic ground truth.
     input:
@@ -101,6 +127,7 @@ rule diagnostics:
         points=P("points"),
         normalized=P("normalized"),
         mesh=P("mesh"),
+        ink=P("ink_centres"),
     output:
         json=P("diagnostics"),
     log:
