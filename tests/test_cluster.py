@@ -205,3 +205,7 @@ def test_the_results_chapter_states_the_claims_across_the_study_s_seeds(runs):
         [float(w[f"surface_{c}_modes"]) for c in ("xyz8", "yz", "xy")]
         + [float(w["deformation_surface_mm"])], abs=0.006)
     assert cells[8] == f"{w['unflagged_over_2px_direct']} / {w['unflagged_over_2px_mirror']}"
+    # the tracking error split at the ink the views show
+    for cell, kind in ((cells[9], "ink_offset_rms"), (cells[10], "tracking_vs_ink_rms")):
+        assert [float(c) for c in cell.split(" / ")] == pytest.approx(
+            [float(w[f"{kind}_{v}_px"]) for v in ("direct", "mirror")], abs=0.006)
