@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from lipphys.core.geometry import Camera
+from lipphys.core.geometry import Camera, Mirror
 from lipphys.core.marks import N_POINTS, VIEWS
 from lipphys.core.video import split_view
 from lipphys.evaluate.truth import true_track_pixels
@@ -197,7 +197,7 @@ def ink_centres(truth, scene, marker_nodes, render_cfg, seed, split, step):
     dict
         ``frames`` (F,) and ``centres`` (F, 17, 2, 2) (``seen_ink_centres``).
     """
-    from lipphys.core.geometry import Mirror
+    # Here, not at the top: the diagnostics import this module, and need no renderer.
     from lipphys.synth.render import ink_coverage
 
     frames = ink_centre_frames(len(truth["head_R"]), step)
