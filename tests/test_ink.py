@@ -101,6 +101,17 @@ def test_ink_errors_split_the_tracking_error_at_the_ink_seen(monkeypatch):
     assert out["mirror"]["point_frames"] == 2 * 17 - 1  # the hidden mark left out
 
 
+def test_ink_centres_of_another_run_are_refused(monkeypatch):
+    true = np.zeros((5, 17, 2, 2))
+    monkeypatch.setattr(ink, "true_track_pixels", lambda truth, scene: true)
+    tracks = {"uv": true, "status": np.zeros((5, 17, 2), int)}
+    truth = {"occluded": np.zeros((5, 17, 2), bool)}
+    with pytest.raises(ValueError, match="frames up to 10, the tracks have 5"):
+        ink.ink_errors(np.zeros((2, 17, 2, 2)), [0, 10], tracks, truth, None)
+    with pytest.raises(ValueError, match=r"shape \(3, 17, 2, 2\), expected \(2, 17"):
+        ink.ink_errors(np.zeros((3, 17, 2, 2)), [0, 2], tracks, truth, None)
+
+
 def test_flat_dots_are_seen_where_their_marks_project(config, lip, setup):
     """The model's subject carries flat discs in the tangent plane facing both views: the
     visible centre of each, from the renderer's coverage, lies on its mark's projection."""

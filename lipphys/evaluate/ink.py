@@ -141,6 +141,12 @@ def ink_errors(centres, frames, tracks, truth, scene):
     """The tracking error split at the ink the views show, per view, over the sampled frames'
     unoccluded marks.
 
+    Raises
+    ------
+    ValueError
+        If the centres do not match their frames, or name frames the tracks lack (files of
+        two different runs).
+
     Returns
     -------
     dict per view name
@@ -151,6 +157,15 @@ def ink_errors(centres, frames, tracks, truth, scene):
         ``frames`` how many frames were rendered.
     """
     frames = np.asarray(frames, int)
+    centres = np.asarray(centres, float)
+    n = len(tracks["uv"])
+    if centres.shape != (len(frames), N_POINTS, 2, 2):
+        raise ValueError(f"the ink centres have shape {centres.shape}, expected "
+                         f"({len(frames)}, {N_POINTS}, 2, 2) for their {len(frames)} frames: "
+                         f"rerun ink_centres")
+    if len(frames) and (frames.min() < 0 or frames.max() >= n):
+        raise ValueError(f"the ink centres are of frames up to {frames.max()}, the tracks "
+                         f"have {n}: rerun ink_centres")
     true = true_track_pixels(truth, scene)[frames]
     uv = np.asarray(tracks["uv"], float)[frames]
     good = np.isin(np.asarray(tracks["status"])[frames], GOOD) & np.isfinite(uv).all(-1)

@@ -11,6 +11,7 @@ log = setup_log(smk.log[0])
 diag = observation_diagnostics(
     load_npz(smk.input.truth), load_json(smk.input.scene), load_npz(smk.input.tracks),
     load_json(smk.input.cameras), load_npz(smk.input.points), load_npz(smk.input.normalized),
-    load_model(smk.input.mesh), smk.params.normalize, load_npz(smk.input.ink))
+    load_model(smk.input.mesh), smk.params.normalize,
+    load_npz(smk.input.ink, required=("frames", "centres")))
 save_json(smk.output.json, diag)
 log.info("%s", json.dumps(diag, indent=1))
