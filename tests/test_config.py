@@ -72,3 +72,12 @@ def test_errors_say_where_a_value_came_from():
     bad["mesh"]["nu"] = 0.7
     with pytest.raises(ConfigError, match=r"mesh.nu \(config.yaml\)"):
         validate_config(bad, overrides=overrides)
+
+
+def test_the_workflow_s_schema_is_the_package_s():
+    """Snakemake's ``workflow/schemas`` holds a link to the one schema, not a copy that could
+    drift from what ``lipphys.core.config`` checks."""
+    from lipphys.core.config import SCHEMA
+
+    link = REPO / "workflow/schemas/config.schema.yaml"
+    assert link.is_symlink() and link.resolve() == SCHEMA.resolve()

@@ -2,7 +2,7 @@ $schema: "https://json-schema.org/draft/2020-12/schema"
 description: Parameters of the lipphys experiment. Every key is required.
 type: object
 additionalProperties: false
-required: [seed, mesh, speaker, rig, render, calibration, observe, model, beyond, study]
+required: [seed, mesh, speaker, rig, render, calibration, observe, model, evaluate, beyond, study]
 properties:
   seed:
     description: Top-level seed; every stage derives its own numpy Generator stream from it.
