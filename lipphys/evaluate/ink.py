@@ -124,16 +124,11 @@ def seen_ink_centres(coverages, truth, scene, frames, dot_diameter_mm, split):
     pts = np.concatenate([truth["markers"], truth["nose"][:, None]], axis=1)[frames]
     reach = dot_radii_px(pts, cams, dot_diameter_mm) + REACH_MARGIN_PX
     out = np.full((len(frames), N_POINTS, 2, 2), np.nan)
-    count = 0
-    for i, cover in enumerate(coverages):
-        if i >= len(frames):
-            raise ValueError(f"more coverage images than the {len(frames)} frames asked for")
+    # strict: one coverage image per frame asked for, or an error.
+    for i, cover in zip(range(len(frames)), coverages, strict=True):
         for view in range(2):
             out[i, :, view] = visible_centres(split_view(cover, split, view, fill=0.0),
                                               true[i, :, view], reach[i, :, view])
-        count += 1
-    if count != len(frames):
-        raise ValueError(f"{count} coverage images for {len(frames)} frames")
     return out
 
 

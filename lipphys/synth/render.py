@@ -551,8 +551,6 @@ def render_footage(truth, camera, mirror, cfg, marker_nodes, seed, frames=None, 
 #: Grey level of the frame without ink below which a pixel's ink coverage is not measured
 #: (``ink_coverage``): the open mouth, where the ratio is noise; no ink lies there.
 COVERAGE_MIN_GREY = 4.0
-#: Weights of the grey level in which coverage is measured (ITU-R BT.601 luma, the JPEG's).
-LUMA_WEIGHTS = (0.299, 0.587, 0.114)
 
 
 def ink_coverage(truth, camera, mirror, cfg, marker_nodes, seed, frames):
@@ -569,20 +567,20 @@ def ink_coverage(truth, camera, mirror, cfg, marker_nodes, seed, frames):
     geometry, scene, renderer, boxes = _footage_renderer(truth, camera, mirror, cfg,
                                                          marker_nodes, seed, None)
     ink = renderer.actors_of(scene.dots)
-    luma = np.asarray(LUMA_WEIGHTS, np.float32)
+    specular = [a.GetProperty().GetSpecular() for a in ink]
     try:
         for f in frames:
             _pose_frame(scene, geometry, truth, f)
             box = boxes[f] if boxes is not None else None
-            specular = [a.GetProperty().GetSpecular() for a in ink]
             for a in ink:
                 a.SetVisibility(False)
-            bare = renderer.render(box) @ luma
+            # In the JPEG's own grey (BT.601 luma), in which the tracker sees the ink.
+            bare = cv2.cvtColor(renderer.render(box), cv2.COLOR_RGB2GRAY)
             scene.dots.point_data["shade"] = np.zeros((scene.dots.n_points, 3), np.uint8)
             for a in ink:
                 a.SetVisibility(True)
                 a.GetProperty().SetSpecular(0.0)
-            inked = renderer.render(box) @ luma
+            inked = cv2.cvtColor(renderer.render(box), cv2.COLOR_RGB2GRAY)
             for a, s in zip(ink, specular, strict=True):
                 a.GetProperty().SetSpecular(s)
             lit = bare > COVERAGE_MIN_GREY
