@@ -391,18 +391,6 @@ def test_measurements_centred_on_the_ratio_look_lie_nearer_the_rendered_dots(pip
     assert bias["centred"] < 0.9 * bias["plain"], bias
 
 
-def _dark_line_for_dot(frames, true, q, n_frames):
-    """In the direct view of the first ``n_frames`` of a ``_two_view_clip``, mark ``q``'s dot
-    painted out and a dark line (a mouth's) drawn through its place."""
-    import cv2
-
-    for t in range(n_frames):
-        u, y = true[t, q, 0]
-        cv2.circle(frames[t], (int(round(u)), int(round(y))), 6, 200, -1)  # no dot
-        bar = [(int(round((u + du) * 16)), int(round(y * 16))) for du in (-15, 15)]
-        cv2.line(frames[t], *bar, 70, 3, cv2.LINE_AA, shift=4)
-
-
 def test_a_mark_labelled_on_a_dark_line_for_want_of_its_dot_is_lost_not_tracked(config, lip):
     """Mark 12's dot is missing from the direct view (a faint dot in the lips' shade), and a
     dark line (the mouth's) runs through its place in the layout: the first frame labels it
@@ -410,10 +398,16 @@ def test_a_mark_labelled_on_a_dark_line_for_want_of_its_dot_is_lost_not_tracked(
     flags it lost in every frame of that view, never measured (no frame shows its dot, and
     the line's end beside its place is no dot: ``acquire_late`` does not take it); its
     mirror view and every other mark are tracked on their dots."""
+    import cv2
+
     marks = lip.nodes[lip.markers]
     frames, true = _two_view_clip(marks)
     q = 12
-    _dark_line_for_dot(frames, true, q, len(frames))
+    for t in range(len(frames)):
+        u, y = true[t, q, 0]
+        cv2.circle(frames[t], (int(round(u)), int(round(y))), 6, 200, -1)  # no dot
+        bar = [(int(round((u + du) * 16)), int(round(y * 16))) for du in (-15, 15)]
+        cv2.line(frames[t], *bar, 70, 3, cv2.LINE_AA, shift=4)
     cfg = config["observe"]["track"]
     views = [track.ViewImages(frames, 640, v)[0] for v in range(2)]
     start, _, _, _, undotted = track.first_frame_marks(views, 640, cfg, marks)
@@ -434,10 +428,16 @@ def test_a_mark_whose_dot_a_later_frame_shows_is_acquired_there_and_tracked_on(c
     finds it where its neighbours carry its label, cuts its looks there, and from then on
     it is tracked on its dot like any mark (the acquisition confirmed by the next frame);
     the frames before stay lost, and every other mark stays on its dot."""
+    import cv2
+
     marks = lip.nodes[lip.markers]
     frames, true = _two_view_clip(marks)
     q, hidden = 12, 3
-    _dark_line_for_dot(frames, true, q, hidden)
+    for t in range(hidden):
+        u, y = true[t, q, 0]
+        cv2.circle(frames[t], (int(round(u)), int(round(y))), 6, 200, -1)  # no dot
+        bar = [(int(round((u + du) * 16)), int(round(y * 16))) for du in (-15, 15)]
+        cv2.line(frames[t], *bar, 70, 3, cv2.LINE_AA, shift=4)
     cfg = config["observe"]["track"]
     views = [track.ViewImages(frames, 640, v)[0] for v in range(2)]
     undotted = track.first_frame_marks(views, 640, cfg, marks)[4]

@@ -584,13 +584,13 @@ def acquire_late(state, t, images, ink, ratio, dots, cfg, diameter_px):
     ``min_separation_px`` of it) within ``reacquire_radius`` of that place, provided no
     other free dot is as near and no other undotted mark's place is nearer, and it looks
     like a dot: its top-hat look matches a tracked mark's first look in the top-hat at
-    ``recent_min_score`` or better (a piece of a dark line, a lip's rim, does not; that
-    match is its score). Its looks are cut there, as the first frame's are (the dot
-    centred on the ratio top-hat, ``centre_dots``; the looks cut where the top-hat's centre
-    is, ``refine_centres``); its place among its neighbours is checked against this frame
-    from now on (``ViewTracks.ref_frame``). The measurement counts as a re-acquisition:
-    unless the next frame continues it, it is taken back and the mark is undotted again
-    (``unacquire``), its looks, cut from what was no dot of its own, forgotten.
+    ``recent_min_score`` or better (a piece of a dark line, a lip's rim, does not). Its looks are
+    cut there, as the first frame's are (the dot centred on the ratio top-hat,
+    ``centre_dots``; the looks cut where the top-hat's centre is, ``refine_centres``); its
+    place among its neighbours is checked against this frame from now on
+    (``ViewTracks.ref_frame``). The measurement counts as a re-acquisition: unless the next
+    frame continues it, it is taken back and the mark is undotted again (``unacquire``),
+    its looks, cut from what was no dot of its own, forgotten.
 
     Parameters
     ----------
@@ -657,7 +657,7 @@ def acquire_late(state, t, images, ink, ratio, dots, cfg, diameter_px):
             state.centre_templates[p] = cut_template(ratio, centre, r)
             state.to_centre[p] = centre - at
         state.uv[t, p] = state.last[p] = at
-        state.score[t, p] = look
+        state.score[t, p] = 1.0
         state.status[t, p] = REACQUIRED
         state.lost[p] = state.undotted[p] = False
         state.seen_at[p] = state.ref_frame[p] = t
@@ -715,7 +715,7 @@ def track_view(images, start, cfg, progress=None, dot_size_px=FIRST_TOPHAT_PX, n
     the point's first-frame looks at the frame's ink dots near that prediction, so that the
     track does not drift. Per frame: ``predict_motion``, ``frame_dots``, ``predict_lost``,
     ``associate``, ``resolve_duplicates``, ``reject_strays``, ``reject_sudden_steps``,
-    ``unacquire``, ``acquire_late``.
+    ``acquire_late``.
 
     Parameters
     ----------
