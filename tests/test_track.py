@@ -379,9 +379,7 @@ def test_measurements_centred_on_the_ratio_look_lie_nearer_the_rendered_dots(pip
                 dot_size_px=int(sizes[v]), centres=start[v] if how == "centred" else None,
                 neighbours=motion_neighbours(marks), checked=np.arange(len(marks) + 1)
                 < len(marks))
-            # Centred, the tracks are the dots' centres; plain, where the looks are cut.
-            shift = 0.0 if how == "centred" else (start[v] - template_at[v])[None]
-            e = uv + shift - true[:, :, v]
+            e = uv + (start[v] - template_at[v])[None] - true[:, :, v]
             good = np.isin(status, GOOD) & ~truth["occluded"][:, :, v]
             errs.append(np.where(good[..., None], e, np.nan))
         e = np.stack(errs)
@@ -395,9 +393,8 @@ def test_a_mark_labelled_on_a_dark_line_for_want_of_its_dot_is_lost_not_tracked(
     """Mark 12's dot is missing from the direct view (a faint dot in the lips' shade), and a
     dark line (the mouth's) runs through its place in the layout: the first frame labels it
     there, on no dot. ``first_frame_marks`` says so (``undotted``) and ``track_footage``
-    flags it lost in every frame of that view, never measured (no frame shows its dot, and
-    the line's end beside its place is no dot: ``acquire_late`` does not take it); its
-    mirror view and every other mark are tracked on their dots."""
+    flags it lost in every frame of that view, never measured; its mirror view and every
+    other mark are tracked on their dots."""
     import cv2
 
     marks = lip.nodes[lip.markers]
@@ -419,35 +416,3 @@ def test_a_mark_labelled_on_a_dark_line_for_want_of_its_dot_is_lost_not_tracked(
     keep[q, 0] = False
     err = np.linalg.norm(out["uv"] - true, axis=-1)[:, keep]
     assert np.isfinite(err).all() and err.max() < 0.5, np.round(err.max(), 2)
-
-
-def test_a_mark_whose_dot_a_later_frame_shows_is_acquired_there_and_tracked_on(config, lip):
-    """Mark 12's dot is hidden in the direct view's first three frames (a dark line over its
-    place, as the closed mouth's line over a dot at the lips' edge): labelled on no dot, it
-    is lost there. From frame 3 on its dot shows (the mouth has opened): ``acquire_late``
-    finds it where its neighbours carry its label, cuts its looks there, and from then on
-    it is tracked on its dot like any mark (the acquisition confirmed by the next frame);
-    the frames before stay lost, and every other mark stays on its dot."""
-    import cv2
-
-    marks = lip.nodes[lip.markers]
-    frames, true = _two_view_clip(marks)
-    q, hidden = 12, 3
-    for t in range(hidden):
-        u, y = true[t, q, 0]
-        cv2.circle(frames[t], (int(round(u)), int(round(y))), 6, 200, -1)  # no dot
-        bar = [(int(round((u + du) * 16)), int(round(y * 16))) for du in (-15, 15)]
-        cv2.line(frames[t], *bar, 70, 3, cv2.LINE_AA, shift=4)
-    cfg = config["observe"]["track"]
-    views = [track.ViewImages(frames, 640, v)[0] for v in range(2)]
-    undotted = track.first_frame_marks(views, 640, cfg, marks)[4]
-    np.testing.assert_array_equal(np.argwhere(undotted), [[0, q]])
-    out = track.track_footage(frames, 640, cfg, marks)
-    status, uv = out["status"][:, q, 0], out["uv"][:, q, 0]
-    assert (status[:hidden] == LOST).all() and np.isnan(uv[:hidden]).all()
-    assert status[hidden] == REACQUIRED and (status[hidden + 1:] == OK).all(), status
-    err = np.linalg.norm(out["uv"] - true, axis=-1)
-    assert err[hidden:, q, 0].max() < 0.5, np.round(err[hidden:, q, 0], 2)
-    keep = np.ones(err.shape[1:], bool)
-    keep[q, 0] = False
-    assert np.isfinite(err[:, keep]).all() and err[:, keep].max() < 0.5

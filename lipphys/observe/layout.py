@@ -309,9 +309,7 @@ def layout_misfit(first, now, p, neighbours, exclude=()):
     exclude : tuple of int
         Marks not to use (the ones in question).
     """
-    # A neighbour that had no place then (a mark acquired later) gives no motion since.
-    nb = [q for q in neighbours if q not in exclude and np.isfinite(now[q]).all()
-          and np.isfinite(first[q]).all()]
+    nb = [q for q in neighbours if q not in exclude and np.isfinite(now[q]).all()]
     if len(nb) < 3:
         return np.nan
     return float(np.linalg.norm(carry_along(first[nb], now[nb], first[p]) - now[p]))

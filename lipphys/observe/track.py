@@ -68,9 +68,6 @@ DOT_SEARCH_PAD_PX = 40
 #: Half-size (px) of the search that centres a measurement on its dot's ratio look: the
 #: top-hat's look lies within a pixel or so of it.
 CENTRE_WINDOW_PX = 2
-#: Half-size (px) of the search in which a late mark's dot is compared with the tracked
-#: marks' looks (``acquire_late``): the dots' top-hat centres, a pixel or so apart.
-LATE_LOOK_SEARCH_PX = 2
 
 
 def cut_template(img, uv, radius):
@@ -205,15 +202,8 @@ class ViewTracks:
     checked : (P,) bool ndarray
         Marks whose place among their neighbours is checked every frame.
     undotted : (P,) bool ndarray
-        Marks whose first-frame label lies on no dot (``first_frame_marks``) and whose dot
-        no later frame has shown yet: lost, and measured only once a frame shows their dot
-        where their neighbours' motion carries their label (``acquire_late``), which then
-        cuts their looks.
-    label : (P, 2) ndarray
-        Where each mark was labelled in the first frame (also the undotted ones' labels).
-    ref_frame : (P,) int ndarray
-        The frame each mark's looks were cut in, whose positions its place among its
-        neighbours is checked against: 0, or the frame a late mark was acquired in.
+        Marks whose first-frame label lies on no dot (``first_frame_marks``): lost from the
+        start and never measured (their looks are cut from no dot).
     centre_templates : list of (2r+1, 2r+1) float32 ndarray or None
         Each mark's first-frame look in the ratio top-hat (``ink_ratio_map``), cut at its
         dot's centre, on which every measurement is centred; None: not centred.
@@ -233,8 +223,6 @@ class ViewTracks:
     neighbours: list
     checked: np.ndarray
     undotted: np.ndarray
-    label: np.ndarray
-    ref_frame: np.ndarray
     centre_templates: list | None = None
     to_centre: np.ndarray | None = None
 
@@ -267,8 +255,7 @@ class ViewTracks:
                    centre_templates=None if first_ratio is None else
                    [cut_template(first_ratio, p, radius) for p in centres],
                    to_centre=None if first_ratio is None else np.asarray(centres) - start,
-                   undotted=undotted, label=np.array(start, dtype=float),
-                   ref_frame=np.zeros(P, dtype=int))
+                   undotted=undotted)
 
     def reject(self, t, q, pred, seen_before):
         """Take back frame ``t``'s match of mark ``q``: lost since its previous sighting."""
@@ -355,19 +342,18 @@ def predict_lost(state, t, pred):
 
 def layout_positions(state, pred):
     """Where each lost checked mark should be, given where its neighbours are predicted now:
-    their affine motion since the frame its looks were cut in (``carry_along``; the first,
-    or a late mark's, ``ViewTracks.ref_frame``) applied to the mark's position then; NaN for
-    a tracked or unchecked mark and for one with fewer than three tracked neighbours placed
-    then (only a lost mark's search is bounded by the layout).
+    their affine motion since the first frame (``carry_along``) applied to the mark's first
+    position; NaN for a tracked or unchecked mark and for one with fewer than three tracked
+    neighbours (only a lost mark's search is bounded by the layout).
 
     Returns
     -------
     (P, 2) ndarray
     """
+    first = state.uv[0]
     out = np.full_like(pred, np.nan)
     for p in np.flatnonzero(state.checked & state.lost):
-        first = state.uv[state.ref_frame[p]]
-        nb = [q for q in state.neighbours[p] if not state.lost[q] and np.isfinite(first[q]).all()]
+        nb = [q for q in state.neighbours[p] if not state.lost[q]]
         if len(nb) >= 3:
             out[p] = carry_along(first[nb], pred[nb], first[p])
     return out
@@ -533,13 +519,12 @@ def resolve_duplicates(state, t, pred, seen_before, cfg):
 
 def reject_strays(state, t, pred, seen_before, cfg):
     """A mark that has strayed farther than ``max_layout_px`` from where its neighbours'
-    motion since the first frame (a late mark's: since it was acquired) puts it is on
-    another mark's dot (the lips stretch, but not that much): flag the worst, then check
-    again without it."""
+    motion since the first frame puts it is on another mark's dot (the lips stretch, but not
+    that much): flag the worst, then check again without it."""
     uv = state.uv
     for _ in range(uv.shape[1]):
         tracked = [q for q in np.flatnonzero(state.checked) if np.isfinite(uv[t, q]).all()]
-        misfit = np.array([layout_misfit(uv[state.ref_frame[q]], uv[t], q, state.neighbours[q])
+        misfit = np.array([layout_misfit(uv[0], uv[t], q, state.neighbours[q])
                            for q in tracked])
         if not len(tracked) or not np.nanmax(misfit, initial=0) > cfg["max_layout_px"]:
             break
@@ -571,111 +556,6 @@ def reject_sudden_steps(state, t, pred, seen_before, cfg):
         if not np.nanmax(misfit, initial=0) > cfg["max_jump_px"]:
             break
         state.reject(t, int(np.nanargmax(misfit)), pred, seen_before)
-
-
-def acquire_late(state, t, images, ink, ratio, dots, cfg, diameter_px):
-    """Start the tracks of undotted marks whose dot this frame shows.
-
-    A mark whose first-frame label lay on no dot (``first_frame_marks``: a dot that touched
-    the mouth line, or one the lips' rim hid) may show its dot later, when the mouth opens
-    or the lips turn. Its label is carried along by its neighbours' affine motion since the
-    first frame (``carry_along``, at least three of them measured now); the mark is
-    acquired on the one free dot of this frame (no tracked mark within
-    ``min_separation_px`` of it) within ``reacquire_radius`` of that place, provided no
-    other free dot is as near and no other undotted mark's place is nearer, and it looks
-    like a dot: its top-hat look matches a tracked mark's first look in the top-hat at
-    ``recent_min_score`` or better (a piece of a dark line, a lip's rim, does not). Its looks are
-    cut there, as the first frame's are (the dot centred on the ratio top-hat,
-    ``centre_dots``; the looks cut where the top-hat's centre is, ``refine_centres``); its
-    place among its neighbours is checked against this frame from now on
-    (``ViewTracks.ref_frame``). The measurement counts as a re-acquisition: unless the next
-    frame continues it, it is taken back and the mark is undotted again (``unacquire``),
-    its looks, cut from what was no dot of its own, forgotten.
-
-    Parameters
-    ----------
-    state : ViewTracks
-    t : int
-    images : sequence of (H, W) float32
-    ink, ratio : (H, W) float32 ndarray
-        This frame's ``ink_map`` and ``ink_ratio_map`` (None: measurements not centred)
-        near the predicted marks.
-    dots : (K, 2) ndarray
-        This frame's ink dots (``frame_dots``).
-    cfg : dict
-    diameter_px : float
-        The view's dot diameter.
-
-    Returns
-    -------
-    (N,) int ndarray
-        The marks acquired.
-    """
-    todo = np.flatnonzero(state.undotted)
-    dots = np.asarray(dots, float).reshape(-1, 2)
-    if not len(todo) or not len(dots):
-        return np.zeros(0, int)
-    first, now = state.uv[0], state.uv[t]
-    tracked = np.isfinite(now[:, 0])
-    place = np.full((len(todo), 2), np.nan)
-    for i, p in enumerate(todo):
-        nb = [q for q in state.neighbours[p]
-              if tracked[q] and np.isfinite(first[q]).all()]
-        if len(nb) >= 3:
-            place[i] = carry_along(first[nb], now[nb], state.label[p],
-                                   affine=state.checked[p])
-    near_track = np.linalg.norm(dots[:, None] - now[None, tracked], axis=2).min(
-        axis=1, initial=np.inf) < cfg["min_separation_px"]
-    free = dots[~near_track]
-    radius = float(cfg["reacquire_radius"])
-    acquired = []
-    for i, p in enumerate(todo):
-        if not np.isfinite(place[i]).all() or not len(free):
-            continue
-        d = np.linalg.norm(free - place[i], axis=1)
-        order = np.argsort(d)
-        k = order[0]
-        others = np.delete(place, i, axis=0)
-        to_others = np.linalg.norm(others - free[k], axis=1)
-        if (d[k] > radius or (len(d) > 1 and d[order[1]] < 2.0 * d[k])
-                or (to_others < d[k]).any()):
-            continue
-        r = state.templates[p].shape[0] // 2
-        image = images[t]
-        if ratio is not None:
-            centre = centre_dots(ink, ratio, free[k][None], diameter_px)[0]
-        else:
-            centre = free[k]
-        at = refine_centres(ink, centre[None], REACH_RADIUS_PER_DIAMETER * diameter_px)[0]
-        look = max((match(ink, state.ink_templates[q], at, LATE_LOOK_SEARCH_PX)[1]
-                    for q in np.flatnonzero(tracked & (state.ref_frame == 0))), default=-1.0)
-        if look < cfg["recent_min_score"]:
-            continue
-        state.templates[p] = state.recent[p] = cut_template(image, at, r)
-        state.ink_templates[p] = cut_template(ink, at, r)
-        if ratio is not None:
-            state.centre_templates[p] = cut_template(ratio, centre, r)
-            state.to_centre[p] = centre - at
-        state.uv[t, p] = state.last[p] = at
-        state.score[t, p] = 1.0
-        state.status[t, p] = REACQUIRED
-        state.lost[p] = state.undotted[p] = False
-        state.seen_at[p] = state.ref_frame[p] = t
-        acquired.append(p)
-        free = np.delete(free, k, axis=0)
-    return np.array(acquired, int)
-
-
-def unacquire(state, t):
-    """Take back the marks acquired in frame ``t - 1`` (``acquire_late``) that frame ``t``
-    did not continue: lost there, undotted again, to be looked for afresh."""
-    if t < 2:
-        return
-    for p in np.flatnonzero((state.ref_frame == t - 1) & (state.status[t] != OK)):
-        state.uv[t - 1, p] = state.uv[t, p] = np.nan
-        state.status[t - 1, p] = state.status[t, p] = LOST
-        state.lost[p] = state.undotted[p] = True
-        state.ref_frame[p] = 0
 
 
 def confirmed(uv, status):
@@ -714,8 +594,7 @@ def track_view(images, start, cfg, progress=None, dot_size_px=FIRST_TOPHAT_PX, n
     constant-velocity guess misses); the measurement is the normalized-correlation match of
     the point's first-frame looks at the frame's ink dots near that prediction, so that the
     track does not drift. Per frame: ``predict_motion``, ``frame_dots``, ``predict_lost``,
-    ``associate``, ``resolve_duplicates``, ``reject_strays``, ``reject_sudden_steps``,
-    ``acquire_late``.
+    ``associate``, ``resolve_duplicates``, ``reject_strays``, ``reject_sudden_steps``.
 
     Parameters
     ----------
@@ -743,17 +622,16 @@ def track_view(images, start, cfg, progress=None, dot_size_px=FIRST_TOPHAT_PX, n
     centres : (P, 2) ndarray, optional
         The dots' centres in the first frame, when ``start`` is where their looks are cut
         (``first_frame_marks``' ``start`` and ``template_at``): every measurement is then
-        centred on the dot (``associate``), and the tracks are the dots' centres (each
-        measurement, made where the mark's looks were cut, shifted by the offset from
-        there to its dot's centre, ``ViewTracks.to_centre``).
+        centred on the dot (``associate``), in ``start``'s coordinates (the tracks are
+        shifted by ``centres - start`` afterwards, in ``track_footage``).
     undotted : (P,) bool ndarray, optional
-        Marks whose first-frame label lies on no dot (``first_frame_marks``): lost until a
-        frame shows their dot where their neighbours carry their label (``acquire_late``).
+        Marks whose first-frame label lies on no dot (``first_frame_marks``): flagged lost
+        in every frame (``ViewTracks.undotted``).
 
     Returns
     -------
     uv : (T, P, 2) ndarray
-        NaN where lost; with ``centres`` the dots' centres, else where the looks are.
+        NaN where lost.
     score : (T, P) ndarray
     status : (T, P) int ndarray
     """
@@ -780,15 +658,8 @@ def track_view(images, start, cfg, progress=None, dot_size_px=FIRST_TOPHAT_PX, n
         resolve_duplicates(state, t, pred, seen_before, cfg)
         reject_strays(state, t, pred, seen_before, cfg)
         reject_sudden_steps(state, t, pred, seen_before, cfg)
-        unacquire(state, t)
-        acquired = acquire_late(state, t, images, ink, ratio, dots, cfg,
-                                dot_size_px / TOPHAT_PER_DIAMETER)
-        if len(acquired):
-            log.info("frame %d: marks %s acquired on their dots", t, acquired.tolist())
         prev8 = cur8
     uv, status = confirmed(state.uv, state.status)
-    if state.to_centre is not None:
-        uv += state.to_centre[None]
     return uv, state.score, status
 
 
@@ -856,14 +727,13 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
     template_at : (2, 17, 2) ndarray
         Where each mark's looks are cut and its track starts: the centre of its dot in the
         top-hat (``ink_map``) that the tracker measures every frame on, which a dark line or
-        shadow beside the dot pulls off ``start``; each measurement is shifted by
-        ``start - template_at`` (``track_view``'s ``centres``).
+        shadow beside the dot pulls off ``start``; the tracks are shifted by
+        ``start - template_at`` once tracked.
     disagree : (17,) bool ndarray
         Marks whose two views still disagree after mending (``most_agreeing``): one of the
         two labels is wrong, and which is not known (none without the cameras).
     undotted : (2, 17) bool ndarray
-        Labels on no dot (tracked only once a later frame shows the dot, ``acquire_late``):
-        a dark line runs through them (``line_through`` at
+        Labels on no dot: a dark line runs through them (``line_through`` at
         ``max_line_ratio`` or more, the test every later frame's dots pass,
         ``frame_dots``). A mark whose dot the first frame's candidates lack (a faint dot
         in the lips' shade) takes its place in the fitted layout (``label_dots``), and the
@@ -928,7 +798,7 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
             >= cfg["max_line_ratio"]
         if undotted[v].any():
             log.warning("first frame, %s view: marks %s are labelled on no dot (a dark line "
-                        "runs through them): lost until a frame shows their dot", VIEWS[v],
+                        "runs through them): lost in every frame", VIEWS[v],
                         np.flatnonzero(undotted[v]).tolist())
     return (start, np.array([maps[v][pick[v]][0] for v in range(2)]), template_at, disagree,
             undotted)
@@ -990,6 +860,8 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
     finally:
         _job = None
     uv, score, status = (np.stack(a, axis=2) for a in zip(*views, strict=True))
+    # The tracks are in the coordinates of the looks, cut around ``template_at``.
+    uv += (start - template_at).transpose(1, 0, 2)[None]
     # Where the first frame's two views disagree on a mark, one of its labels is wrong:
     # neither is kept (the mark is tracked on, and its later frames are checked as any).
     status[0, disagree] = LOST
