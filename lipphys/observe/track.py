@@ -692,7 +692,40 @@ class ViewImages:
         return self._last[1]
 
 
-def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=np.inf):
+def _view_tries(job):
+    """One view's labellings of the first frame (``first_frame_tries``; all of them with the
+    cameras, else the best), each centred on its dots, with the candidates to relabel from
+    (with the cameras), and the top-hat each was centred in: ``[(misfit, labels, diameter,
+    dots)]`` and ``[(size, ink)]``."""
+    img, v, split, cfg, model_marks, with_cameras = job
+    W = img.shape[1]
+    whole_view = np.array([[0.0, 0.0], [W - 1.0, img.shape[0] - 1.0]])
+    edge = split if v == 0 else W - 1 - split
+    try:
+        found = first_frame_tries(img, model_marks, cfg["dot_contrast"], edge,
+                                  cfg["first_line_ratio"])
+    except ValueError as err:
+        raise ValueError(f"first frame, {VIEWS[v]} view: {err}; the marks must all be "
+                         f"visible in frame 0") from err
+    inks, view_tries, view_maps = {}, [], []
+    for misfit, labels, diameter in found if with_cameras else found[:1]:
+        size = disc_px(TOPHAT_PER_DIAMETER, diameter)
+        centring = disc_px(CENTRE_TOPHAT_PER_DIAMETER, diameter)
+        if (size, centring) not in inks:
+            inks[size, centring] = ink_map(img, size), ink_ratio_map(img, centring)
+        labels = centre_dots(*inks[size, centring], labels, diameter)
+        # The candidates to relabel from, over the whole view: a label the layout fit put
+        # far from its dot (the nose, 100 px off) is mended from the other view's rays.
+        dots = None if not with_cameras else centre_dots(
+            *inks[size, centring], frame_dots(img, whole_view, size, cfg["dot_contrast"],
+                                              cfg["first_line_ratio"])[0], diameter)
+        view_tries.append((misfit, labels, diameter, dots))
+        view_maps.append((size, inks[size, centring][0]))
+    return view_tries, view_maps
+
+
+def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=np.inf,
+                      workers=1):
     """The 17 marks in the first frame of both views, and each view's dot size.
 
     Each view is labelled several ways from the model's marker layout
@@ -717,6 +750,8 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
         ``cameras.json``; None labels each view alone.
     max_gap_mm : float
         How far apart the rays through a relabelled mark's two dots may pass.
+    workers : int
+        2 labels the two views in two worker processes (the same labels as 1).
 
     Returns
     -------
@@ -746,33 +781,14 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
         Where a view has no labelling, or (with the cameras) the views disagree wholesale or
         their labels fit no layout of the marks.
     """
-    W = views[0].shape[1]
-    whole_view = np.array([[0.0, 0.0], [W - 1.0, views[0].shape[0] - 1.0]])
-    tries, maps = [], []
-    for v, img in enumerate(views):
-        edge = split if v == 0 else W - 1 - split
-        try:
-            found = first_frame_tries(img, model_marks, cfg["dot_contrast"], edge,
-                                      cfg["first_line_ratio"])
-        except ValueError as err:
-            raise ValueError(f"first frame, {VIEWS[v]} view: {err}; the marks must all be "
-                             f"visible in frame 0") from err
-        inks, view_tries, view_maps = {}, [], []
-        for misfit, labels, diameter in found[:1] if cameras is None else found:
-            size = disc_px(TOPHAT_PER_DIAMETER, diameter)
-            centring = disc_px(CENTRE_TOPHAT_PER_DIAMETER, diameter)
-            if (size, centring) not in inks:
-                inks[size, centring] = ink_map(img, size), ink_ratio_map(img, centring)
-            labels = centre_dots(*inks[size, centring], labels, diameter)
-            # The candidates to relabel from, over the whole view: a label the layout fit put
-            # far from its dot (the nose, 100 px off) is mended from the other view's rays.
-            dots = None if cameras is None else centre_dots(
-                *inks[size, centring], frame_dots(img, whole_view, size, cfg["dot_contrast"],
-                                                  cfg["first_line_ratio"])[0], diameter)
-            view_tries.append((misfit, labels, diameter, dots))
-            view_maps.append((size, inks[size, centring][0]))
-        tries.append(view_tries)
-        maps.append(view_maps)
+    jobs = [(img, v, split, cfg, model_marks, cameras is not None)
+            for v, img in enumerate(views)]
+    if workers > 1:
+        # fork: the two views' labellings are independent until they are weighed together.
+        with worker_pool(2) as pool:
+            tries, maps = zip(*pool.map(_view_tries, jobs), strict=True)
+    else:
+        tries, maps = zip(*map(_view_tries, jobs), strict=True)
     if cameras is None:
         pick, start = (0, 0), np.stack([tries[v][0][1] for v in range(2)])
         disagree = np.zeros(N_POINTS, bool)
@@ -849,7 +865,7 @@ def track_footage(frames, split, cfg, model_marks, corrections=(), progress=None
     global _job
     start, sizes, template_at, disagree, undotted = first_frame_marks(
         [ViewImages(frames, split, v)[0] for v in range(2)], split, cfg, model_marks, cameras,
-        max_gap_mm)
+        max_gap_mm, workers)
     _job = (frames, split, cfg, model_marks, start, template_at, sizes, undotted, progress)
     try:
         if workers > 1:
