@@ -416,3 +416,23 @@ def test_a_mark_labelled_on_a_dark_line_for_want_of_its_dot_is_lost_not_tracked(
     keep[q, 0] = False
     err = np.linalg.norm(out["uv"] - true, axis=-1)[:, keep]
     assert np.isfinite(err).all() and err.max() < 0.5, np.round(err.max(), 2)
+
+
+def test_the_first_frame_labelled_in_two_workers_is_labelled_as_in_one(config, lip, pipeline):
+    """With the cameras, each view's first-frame labellings made in its own worker process
+    and weighed together after are the labels made in one process, on the configured
+    footage (the two views choose together, ``most_agreeing``)."""
+    from lipphys.core.io import load_json
+    from lipphys.core.video import read_video
+
+    results = pipeline / "results"
+    frames = read_video(results / "synth" / "footage.avi", 1)
+    split = config["observe"]["split_column"]
+    views = [track.ViewImages(frames, split, v)[0] for v in range(2)]
+    args = (views, split, config["observe"]["track"], lip.nodes[lip.markers],
+            load_json(results / "observe" / "cameras.json"),
+            config["observe"]["triangulate"]["max_gap_mm"])
+    one, two = track.first_frame_marks(*args, workers=1), track.first_frame_marks(*args, workers=2)
+    for a, b in zip(one, two, strict=True):
+        np.testing.assert_array_equal(a, b)
+    assert np.isfinite(one[0]).all()
