@@ -716,9 +716,10 @@ def _view_tries(job):
         labels = centre_dots(*inks[size, centring], labels, diameter)
         # The candidates to relabel from, over the whole view: a label the layout fit put
         # far from its dot (the nose, 100 px off) is mended from the other view's rays.
-        dots = None if not with_cameras else centre_dots(
+        dots = centre_dots(
             *inks[size, centring], frame_dots(img, whole_view, size, cfg["dot_contrast"],
-                                              cfg["first_line_ratio"])[0], diameter)
+                                              cfg["first_line_ratio"])[0], diameter
+        ) if with_cameras else None
         view_tries.append((misfit, labels, diameter, dots))
         view_maps.append((size, inks[size, centring][0]))
     return view_tries, view_maps
