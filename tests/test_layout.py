@@ -3,17 +3,39 @@ import numpy as np
 from lipphys.observe import layout
 
 
-def test_carry_along_follows_an_affine_stretch_and_falls_back_to_a_shift(rng):
+def test_carry_along_follows_an_affine_stretch_and_falls_back_to_a_line_then_a_shift(rng):
     before = rng.uniform(0, 50, (6, 2))
     A, b = np.array([[1.1, 0.05], [-0.02, 1.3]]), np.array([4.0, -7.0])
     point = np.array([20.0, 30.0])
     np.testing.assert_allclose(layout.carry_along(before, before @ A + b, point), point @ A + b,
                                atol=1e-9)
-    # Collinear neighbours cannot fix an affine map: their mean shift, exactly.
-    line = np.column_stack([np.arange(4.0), 2 * np.arange(4.0)])
+    # Neighbours along a line (a lip's marks along its vermilion) cannot fix an affine map's
+    # stretch across the line: a point off it is carried by their shift and the line's
+    # stretch, its offset across the line kept.
+    def unit(angle):
+        return np.array([np.cos(angle), np.sin(angle)])
+
+    phi, stretch, centre = 0.4, 1.3, np.array([50.0, 20.0])
+    x = np.array([-30.0, -10.0, 5.0, 25.0])
+    line = centre + (x - x.mean())[:, None] * unit(phi)
+    moved = b + centre + stretch * (x - x.mean())[:, None] * unit(phi)
+    alpha, beta = 12.0, -9.0
+    off_line = centre + alpha * unit(phi) + beta * unit(phi + np.pi / 2)
+    np.testing.assert_allclose(
+        layout.carry_along(line, moved, off_line),
+        b + centre + stretch * alpha * unit(phi) + beta * unit(phi + np.pi / 2), atol=1e-9)
+    # Moved by an affine map, a point on the line goes as far along it as the map takes it;
+    # one off it is not merely shifted.
     moved = line @ A + b
-    np.testing.assert_allclose(layout.carry_along(line, moved, point),
-                               point + moved.mean(0) - line.mean(0))
+    on_line = line[0] + 7 * unit(phi)
+    carried = layout.carry_along(line, moved, on_line)
+    np.testing.assert_allclose((carried - moved.mean(0)) @ unit(phi),
+                               (on_line @ A + b - moved.mean(0)) @ unit(phi), atol=1e-9)
+    assert np.linalg.norm(layout.carry_along(line, moved, point)
+                          - (point + moved.mean(0) - line.mean(0))) > 1.0
+    # Fewer than three neighbours, or affine=False: their mean shift, exactly.
+    np.testing.assert_allclose(layout.carry_along(line[:2], moved[:2], point),
+                               point + moved[:2].mean(0) - line[:2].mean(0))
     np.testing.assert_allclose(layout.carry_along(before, before @ A + b, point, affine=False),
                                point + (before @ A + b).mean(0) - before.mean(0))
 
@@ -38,6 +60,32 @@ def test_layout_misfit_spots_a_mark_on_another_lip(lip):
     swapped = now.copy()
     swapped[8] = now[10]  # mark 8 (upper) found on mark 10's dot (lower)
     assert layout.layout_misfit(first, swapped, 8, groups[8]) > 25
+
+
+def test_layout_misfit_follows_a_widening_lip_whose_marks_lie_along_a_line(lip):
+    """Marks painted along the vermilion lie nearly in a line in the image (their spread across
+    it a small part of their spread along it): the mouth widening by a fifth moves each as
+    its lip's marks do, while a mark on the other lip's dot still
+    stands out."""
+    marks = lip.nodes[lip.markers]
+    groups = layout.motion_neighbours(marks)
+    # The layout squeezed towards the mouth line: each lip a thin band.
+    first = np.concatenate([marks[:, :2] * [100, -12] + [640, 360], [[640, 250]]])
+    upper = np.flatnonzero(marks[:, 1] > 0.05)
+    spread = np.linalg.svd(first[upper] - first[upper].mean(0), compute_uv=False)
+    assert spread[1] < 0.25 * spread[0]  # too thin for an affine map
+    stretch_along = np.diag([1.2, 1.0])  # the lips' line runs along the image rows here
+    now = (first - [640, 360]) @ stretch_along + [640, 360] + [3.0, -2.0]
+    one_lip = np.flatnonzero(np.abs(marks[:, 1]) > 0.05)
+    misfit = [layout.layout_misfit(first, now, p, groups[p]) for p in one_lip]
+    # Not exact: each lip's own line is not quite along the rows.
+    assert max(misfit) < 1.0
+    shifted = [np.linalg.norm(first[p] + (now[groups[p]] - first[groups[p]]).mean(0) - now[p])
+               for p in one_lip]
+    assert max(shifted) > 10.0  # what a mean shift would have left
+    swapped = now.copy()
+    swapped[8] = now[10]  # mark 8 (upper) found on mark 10's dot (lower)
+    assert layout.layout_misfit(first, swapped, 8, groups[8]) > 2 * max(misfit)
 
 
 def test_the_lip_groups_split_the_layout_into_upper_lower_and_corners(lip):

@@ -319,8 +319,10 @@ def carry_along(before, after, point, min_spread=0.25, affine=True):
     """Where ``point`` has gone if it moved as its neighbours did.
 
     The least-squares affine map of the neighbours from ``before`` to ``after`` (it follows the
-    stretch of an opening mouth, which a mean shift misses), or their mean shift when they are
-    fewer than three or nearly collinear.
+    stretch of an opening mouth, which a mean shift misses). Where they lie nearly along a
+    line (a lip's marks painted along its vermilion), the affine map's stretch across the
+    line is not determined: their mean shift and the stretch along the line
+    (``line_carry``), none across it. Fewer than three: their mean shift.
 
     Parameters
     ----------
@@ -339,10 +341,43 @@ def carry_along(before, after, point, min_spread=0.25, affine=True):
     (2,) ndarray
     """
     before, after = np.asarray(before, float), np.asarray(after, float)
+    point = np.asarray(point, float)
     mean_b, mean_a = before.mean(axis=0), after.mean(axis=0)
     if affine and len(before) >= 3:
         sv = np.linalg.svd(before - mean_b, compute_uv=False)
         if sv[1] > min_spread * sv[0]:
             A, *_ = np.linalg.lstsq(before - mean_b, after - mean_a, rcond=None)
-            return mean_a + (np.asarray(point, float) - mean_b) @ A
-    return np.asarray(point, float) + mean_a - mean_b
+            return mean_a + (point - mean_b) @ A
+        if sv[0] > 0:
+            return line_carry(before, after, point)
+    return point + mean_a - mean_b
+
+
+def line_carry(before, after, point):
+    """``point`` carried by the stretch of the line its neighbours lie along, and their mean
+    shift: a lip widens and narrows along its vermilion, and the marks along it tell nothing
+    of a stretch across the line (a uniform scale would thicken the lip as it widens); the
+    turn a few marks on a curve show is mostly their own bending, which, carried out to a
+    mark beyond them, would throw it off.
+
+    The line is the neighbours' principal direction ``d`` in ``before``; its stretch is the
+    least-squares ratio ``k = sum x_i y_i / sum x_i^2`` of the centred positions along
+    ``d`` after (``y_i``) to before (``x_i``).
+
+    Parameters
+    ----------
+    before, after : (N, 2) ndarray
+        At least two distinct positions.
+    point : (2,) ndarray
+
+    Returns
+    -------
+    (2,) ndarray
+    """
+    mean_b, mean_a = before.mean(axis=0), after.mean(axis=0)
+    centred = before - mean_b
+    along = np.linalg.svd(centred, full_matrices=False)[2][0]
+    x = centred @ along
+    stretch = (x @ ((after - mean_a) @ along)) / (x @ x)
+    offset = np.asarray(point, float) - mean_b
+    return mean_a + offset + (stretch - 1.0) * (offset @ along) * along
