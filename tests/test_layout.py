@@ -65,8 +65,7 @@ def test_layout_misfit_spots_a_mark_on_another_lip(lip):
 def test_layout_misfit_follows_a_widening_lip_whose_marks_lie_along_a_line(lip):
     """Marks painted along the vermilion lie nearly in a line in the image (their spread across
     it a small part of their spread along it): the mouth widening by a fifth moves each as
-    its lip's marks do, while a mark on the other lip's dot still
-    stands out."""
+    its lip's marks do, while a mark on the other lip's dot still stands out."""
     marks = lip.nodes[lip.markers]
     groups = layout.motion_neighbours(marks)
     # The layout squeezed towards the mouth line: each lip a thin band.
@@ -85,7 +84,7 @@ def test_layout_misfit_follows_a_widening_lip_whose_marks_lie_along_a_line(lip):
     assert max(shifted) > 10.0  # what a mean shift would have left
     swapped = now.copy()
     swapped[8] = now[10]  # mark 8 (upper) found on mark 10's dot (lower)
-    assert layout.layout_misfit(first, swapped, 8, groups[8]) > 2 * max(misfit)
+    assert layout.layout_misfit(first, swapped, 8, groups[8]) > 25
 
 
 def test_the_lip_groups_split_the_layout_into_upper_lower_and_corners(lip):
