@@ -1,3 +1,5 @@
+import inspect
+
 import numpy as np
 
 from lipphys.observe import layout
@@ -72,7 +74,9 @@ def test_layout_misfit_follows_a_widening_lip_whose_marks_lie_along_a_line(lip):
     first = np.concatenate([marks[:, :2] * [100, -12] + [640, 360], [[640, 250]]])
     upper = np.flatnonzero(marks[:, 1] > 0.05)
     spread = np.linalg.svd(first[upper] - first[upper].mean(0), compute_uv=False)
-    assert spread[1] < 0.25 * spread[0]  # too thin for an affine map
+    # Too thin for carry_along's affine map, by its own rule.
+    min_spread = inspect.signature(layout.carry_along).parameters["min_spread"].default
+    assert spread[1] < min_spread * spread[0]
     stretch_along = np.diag([1.2, 1.0])  # the lips' line runs along the image rows here
     now = (first - [640, 360]) @ stretch_along + [640, 360] + [3.0, -2.0]
     one_lip = np.flatnonzero(np.abs(marks[:, 1]) > 0.05)
