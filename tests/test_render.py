@@ -488,3 +488,37 @@ def test_footage_and_calibration_images_take_their_own_multisampling(config, lip
     _, _, board, poses = _board_scene(config, setup, 1)
     render.render_calibration(cam, mirror, poses, board, cfg, 7)
     assert given == [2, 8]
+
+
+def test_a_multisampled_pixel_is_the_plain_mean_of_its_samples(config, setup):
+    """A pixel that a white shape's edge halves (the edge along its centre: two of the
+    rasterizer's four samples on each side) reads the plain mean of the shape and the wall,
+    as a sensor integrating light over the pixel would; VTK's own resolve (averaging as
+    gamma-2.2 colours) would read it about 20 grey levels brighter."""
+    _, cam, mirror = setup
+    W, H = cam.size
+    renderer = render.TwoViewRenderer(cam, mirror, [], config["render"], multi_samples=4)
+    inside_mirror = renderer.mirror_mask[H // 2, :, 0]
+    renderer.close()
+    # A column with 60 direct-view columns on its left, all outside the mirror's outline.
+    clear = np.convolve(~inside_mirror, np.ones(61), "valid") == 61
+    u0 = int(np.flatnonzero(clear)[len(np.flatnonzero(clear)) // 2]) + 60
+    corners = np.array([[u0, -40.0], [u0, H + 40.0], [u0 - 400.0, H + 40.0],
+                        [u0 - 400.0, -40.0]])
+    rays = cam.ray(corners)
+    depth = 300.0  # mm in front of the camera, along its axis
+    quad = cam.centre + rays * (depth / (rays @ cam.R[2]))[:, None]
+    poly = mesh.to_polydata(quad, np.array([[0, 1, 2], [0, 2, 3]]))
+    renderer = render.TwoViewRenderer(cam, mirror, [(poly, dict(color="white", lighting=False))],
+                                      config["render"], multi_samples=4)
+    try:
+        row = renderer.render()[40:H - 40, u0 - 3:u0 + 4]
+    finally:
+        renderer.close()
+    wall = np.asarray(render.WALL_RGB, float)
+    np.testing.assert_array_equal(row[:, :3], 255.0)
+    np.testing.assert_array_equal(row[:, 4:], np.broadcast_to(wall, row[:, 4:].shape))
+    plain = 0.5 * (255.0 + wall)
+    gamma = 255.0 * (0.5 * (1.0 + (wall / 255.0) ** 2.2)) ** (1 / 2.2)
+    assert np.all(gamma - plain > 15)
+    np.testing.assert_allclose(row[:, 3], np.broadcast_to(plain, row[:, 3].shape), atol=1.0)

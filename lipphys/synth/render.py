@@ -127,6 +127,10 @@ class TwoViewRenderer:
             # Set, not left to pyvista's theme: its default (8, or $PYVISTA_MULTI_SAMPLES)
             # would make the images depend on the environment.
             pl.render_window.SetMultiSamples(int(multi_samples))
+            # The frame is read from the render buffer (``rendered_pixels``), never shown:
+            # VTK's buffer swap would resolve the samples again with a shader of its own
+            # (9 ms a view, a third of a footage window's render).
+            pl.render_window.SetSwapBuffers(False)
             for poly_data, props, *pushed_back in actors:
                 if isinstance(props.get("texture"), np.ndarray):
                     # One texture per window: a VTK texture shared by two windows' contexts
@@ -175,7 +179,7 @@ class TwoViewRenderer:
                 self.plotters, (self.camera, self.virtual), self.sizes, boxes, strict=True)):
             set_vtk_camera(pl.camera, cam, (u0, u0 + w), (v0, v0 + h), s)
             pl.ren_win.Render()
-            img = front_pixels(pl.ren_win, s * w, s * h).astype(np.float32)
+            img = rendered_pixels(pl.ren_win, s * w, s * h).astype(np.float32)
             if s > 1:
                 img = img.reshape(h, s, w, s, 3).mean(axis=(1, 3), dtype=np.float32)
             # cv2.copyTo writes into the frame's view in place (three times np.copyto's speed).
@@ -210,17 +214,21 @@ class TwoViewRenderer:
             pl.close()
 
 
-def front_pixels(render_window, width, height):
+def rendered_pixels(render_window, width, height):
     """The rendered image of an off-screen window, (height, width, 3) uint8, rows downward.
 
-    Read from the front buffer, which holds the last render resolved (pyvista's screenshot
-    returns the same pixels through an image filter, at four times the cost).
+    Read from the render buffer (the window does not swap it to the front): a multisampled
+    buffer is resolved by a framebuffer blit, each pixel the plain mean of its samples, as a
+    sensor integrates the light over a pixel's area and as the supersampling and the blur
+    average. (VTK's swap resolves with a shader that averages the samples as gamma-2.2
+    colours, which brightens dark edges: the shading the renderer computes is linear in the
+    light.)
     """
     from vtkmodules.util.numpy_support import vtk_to_numpy
     from vtkmodules.vtkCommonCore import vtkUnsignedCharArray
 
     pixels = vtkUnsignedCharArray()
-    render_window.GetPixelData(0, 0, width - 1, height - 1, 1, pixels, 0)
+    render_window.GetPixelData(0, 0, width - 1, height - 1, 0, pixels, 0)
     return vtk_to_numpy(pixels).reshape(height, width, 3)[::-1]
 
 
