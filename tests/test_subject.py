@@ -10,6 +10,7 @@ from lipphys.model import mesh
 from lipphys.synth import subject
 from lipphys.synth.occlusion import filmed_performance
 from lipphys.synth.speaker import simulate
+from lipphys.synth.surfaces import LipGeometry
 from lipphys.synth.unfilmable import Unfilmable
 
 
@@ -370,3 +371,21 @@ def test_the_ink_lies_on_the_lips_a_dots_width_around_each_mark(surface_config,
         # lips fold, a lift along the blended normal runs a hair into the fold).
         assert np.abs(depth).max() < 2 * DECAL_LIFT_MM, f"frame {f}: ink off the lips"
         assert depth.min() > -DECAL_LIFT_MM, f"frame {f}: ink {depth.min():.3f} mm inside"
+
+
+def test_the_ink_found_for_many_frames_at_once_is_each_frames_own(surface_truth, lip):
+    """``LipGeometry.ink`` over a frame axis (how the render places the ink of a worker's
+    frames) gives, frame by frame, the very vertices and weights it gives one frame at a
+    time; and the frames differ (each frame's lips are its own, not the first's)."""
+    geometry = LipGeometry(surface_truth, lip.markers)
+    frames = [0, 40, 97, 149]
+    lips = np.stack([geometry.lips(f) for f in frames])
+    marks = np.stack([geometry.marks(f, lips[k])[0] for k, f in enumerate(frames)])
+    idx, w = geometry.ink(lips, marks, 1.0)
+    assert idx.shape[:2] == (len(frames), 16) and w.shape == idx.shape
+    for k in range(len(frames)):
+        one_idx, one_w = geometry.ink(lips[k], marks[k], 1.0)
+        np.testing.assert_array_equal(idx[k], one_idx)
+        np.testing.assert_array_equal(w[k], one_w)
+    placed = (lips[np.arange(len(frames))[:, None, None, None], idx] * w[..., None]).sum(-2)
+    assert np.linalg.norm(placed[0] - placed[2], axis=-1).max() > 1.0

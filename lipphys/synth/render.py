@@ -353,7 +353,7 @@ class SpeakerScene:
         ]
 
     def set_pose(self, lips, head_R, head_t, nose_head, marks, mark_normals, occluded,
-                 shading=True):
+                 shading=True, ink_place=None):
         """Move every mesh to one frame.
 
         Parameters
@@ -373,6 +373,9 @@ class SpeakerScene:
         shading : bool
             Set the smooth-shading normals too; false: only the vertices move (where the
             scene is only measured, ``footage_boxes``).
+        ink_place : ((16, K, 3) int ndarray, (16, K, 3) ndarray), optional
+            The independent subject's ink on these lips (``LipGeometry.ink``), if already
+            found (``posed_frames`` finds it for many frames at once); found here if not.
         """
         def world(p):
             return p @ head_R.T + head_t
@@ -402,7 +405,8 @@ class SpeakerScene:
             if shading:
                 # On the lips as rendered (their triangles, which the formula's mark lies
                 # off by the grid's sag), centred where they pass nearest the mark.
-                ink_on_lips = idx, w = self.geometry.ink(lips, marks, r)
+                ink_on_lips = idx, w = (self.geometry.ink(lips, marks, r)
+                                        if ink_place is None else ink_place)
                 ink = (lips[idx] * w[..., None]).sum(-2)
                 lip_n = np.asarray(self.lips.point_data.active_normals) @ head_R
                 ink_n = (lip_n[idx] * w[..., None]).sum(-2)
@@ -507,10 +511,26 @@ def _footage_renderer(truth, camera, mirror, cfg, marker_nodes, seed, boxed):
     return geometry, scene, renderer, boxes
 
 
-def _pose_frame(scene, geometry, truth, f):
-    lips = geometry.lips(f)
-    scene.set_pose(lips, truth["head_R"][f], truth["head_t"][f], truth["nose_head"],
-                   *geometry.marks(f, lips), truth["mouth_occluded"][f, :N_LIP_MARKS, 0])
+def posed_frames(scene, geometry, truth, frames):
+    """Pose ``scene`` at each of ``frames`` in turn, yielding the frame's index once posed.
+
+    The independent subject's ink is placed on the lips of all the frames at once
+    (``LipGeometry.ink`` over a frame axis: the same numbers, at a tenth of the per-frame
+    calls' cost, most of which was numpy's per-call overhead on 16 marks).
+    """
+    frames = list(frames)
+    ink = [None] * len(frames)
+    if geometry.surface and frames:
+        lips = np.stack([geometry.lips(f) for f in frames])
+        marks = np.stack([geometry.marks(f, lips[k])[0] for k, f in enumerate(frames)])
+        idx, w = geometry.ink(lips, marks, 0.5 * float(scene.cfg["dot_diameter_mm"]))
+        ink = list(zip(idx, w, strict=True))
+    for f, place in zip(frames, ink, strict=True):
+        lips = geometry.lips(f)
+        scene.set_pose(lips, truth["head_R"][f], truth["head_t"][f], truth["nose_head"],
+                       *geometry.marks(f, lips), truth["mouth_occluded"][f, :N_LIP_MARKS, 0],
+                       ink_place=place)
+        yield f
 
 
 def render_footage(truth, camera, mirror, cfg, marker_nodes, seed, frames=None, boxed=None):
@@ -544,8 +564,7 @@ def render_footage(truth, camera, mirror, cfg, marker_nodes, seed, frames=None, 
                                                          marker_nodes, seed, boxed)
     n = len(truth["head_R"])
     try:
-        for f in range(n) if frames is None else frames:
-            _pose_frame(scene, geometry, truth, f)
+        for f in posed_frames(scene, geometry, truth, range(n) if frames is None else frames):
             box = boxes[f] if boxes is not None else None
             regions = renderer.regions(box)
             background = (renderer.blurred_background(cfg["blur_sigma_px"])
@@ -577,8 +596,7 @@ def ink_coverage(truth, camera, mirror, cfg, marker_nodes, seed, frames):
     ink = renderer.actors_of(scene.dots)
     specular = [a.GetProperty().GetSpecular() for a in ink]
     try:
-        for f in frames:
-            _pose_frame(scene, geometry, truth, f)
+        for f in posed_frames(scene, geometry, truth, frames):
             box = boxes[f] if boxes is not None else None
             for a in ink:
                 a.SetVisibility(False)

@@ -163,9 +163,15 @@ def grid_barycentric(params):
 
 def grid_point(points, params):
     """Points of the triangulated surface (grid vertices ``points (V, 3)``, ``surface_grid``
-    order) at ``params (..., 2)``, (..., 3)."""
+    order) at ``params (..., 2)``, (..., 3); of several frames' surfaces with ``points (T,
+    V, 3)`` and ``params (T, ..., 2)``, each frame's parameters on its own surface."""
     idx, w = grid_barycentric(params)
-    return (np.asarray(points)[idx] * w[..., None]).sum(-2)
+    points = np.asarray(points)
+    if points.ndim == 2:
+        at = points[idx]
+    else:
+        at = points[np.arange(len(points)).reshape((-1,) + (1,) * (idx.ndim - 1)), idx]
+    return (at * w[..., None]).sum(-2)
 
 
 def params_nearest(points, params, targets, steps=4):
@@ -176,18 +182,24 @@ def params_nearest(points, params, targets, steps=4):
 
     Parameters
     ----------
-    points : (V, 3) ndarray
-        Grid vertices.
+    points : (V, 3) or (T, V, 3) ndarray
+        Grid vertices (of T frames' surfaces).
     params : (M, 2) ndarray
-    targets : (M, 3) ndarray
+        Where to start (the same for every frame).
+    targets : (M, 3) or (T, M, 3) ndarray
+
+    Returns
+    -------
+    (M, 2) or (T, M, 2) ndarray
     """
-    p = np.array(params, float)
+    targets = np.asarray(targets, float)
+    p = np.array(np.broadcast_to(np.asarray(params, float), targets.shape[:-1] + (2,)))
     h = np.array([1e-3 * np.pi / N_THETA, 1e-3 / (N_TAU - 1)])
     for _ in range(steps):
         r = grid_point(points, p) - targets
         J = np.stack([(grid_point(points, p + h * e) - grid_point(points, p - h * e)) / (2 * h[k])
                       for k, e in enumerate(np.eye(2))], -1)
-        p -= np.einsum("mij,mj->mi", np.linalg.pinv(J), r)
+        p -= np.einsum("...ij,...j->...i", np.linalg.pinv(J), r)
     return p
 
 
@@ -200,15 +212,16 @@ def decal_params(mark_params, points, radius, rings, sides):
 
     Parameters
     ----------
-    mark_params : (M, 2) ndarray
-    points : (V, 3) ndarray
-        The surface's grid vertices (``surface_grid`` order), as posed.
+    mark_params : (M, 2) or (T, M, 2) ndarray
+    points : (V, 3) or (T, V, 3) ndarray
+        The surface's grid vertices (``surface_grid`` order), as posed (in T frames, each
+        with its marks' parameters).
     radius : float
     rings, sides : int
 
     Returns
     -------
-    (M, 1 + rings * sides, 2) ndarray
+    ([T,] M, 1 + rings * sides, 2) ndarray
     """
     mark_params = np.asarray(mark_params, float)
     steps = np.array([np.pi / N_THETA, 0.5 / (N_TAU - 1)])  # half a cell each way
@@ -224,26 +237,27 @@ def decal_params(mark_params, points, radius, rings, sides):
     ang = 2 * np.pi * np.arange(sides) / sides
     rho = radius * np.arange(1, rings + 1) / rings
     offsets = (rho[:, None, None] * np.stack([np.cos(ang), np.sin(ang)], -1)).reshape(-1, 2)
-    plane = offsets[None, :, :1] * e1[:, None] + offsets[None, :, 1:] * e2[:, None]  # (M,K,3)
-    dparams = np.einsum("mij,mkj->mki", np.linalg.pinv(tangents), plane)
+    plane = offsets[:, :1] * e1[..., None, :] + offsets[:, 1:] * e2[..., None, :]  # (M,K,3)
+    dparams = np.einsum("...ij,...kj->...ki", np.linalg.pinv(tangents), plane)
     # The tangent plane gives each point's direction; its distance from the mark is then
     # made the ring's, on the lips themselves (by bisection: within a dot the lip curves on
     # about a millimetre at the white roll and folds at the corners, where the plane is far
     # off and the distance need not grow steadily along the direction).
-    centre = at(mark_params)[:, None]
-    want = np.repeat(rho, sides)[None]
+    centre = at(mark_params)[..., None, :]
+    want = np.repeat(rho, sides)
 
     def reach(scale):
-        return np.linalg.norm(at(mark_params[:, None] + scale[..., None] * dparams) - centre,
-                              axis=-1)
+        return np.linalg.norm(at(mark_params[..., None, :] + scale[..., None] * dparams)
+                              - centre, axis=-1)
 
     lo, hi = np.zeros(want.shape), np.full(want.shape, DECAL_MAX_SCALE)
     for _ in range(DECAL_STEPS):
         mid = 0.5 * (lo + hi)
         short = reach(mid) < want
         lo, hi = np.where(short, mid, lo), np.where(short, hi, mid)
-    return np.concatenate([mark_params[:, None],
-                           mark_params[:, None] + (0.5 * (lo + hi))[..., None] * dparams], axis=1)
+    return np.concatenate([mark_params[..., None, :],
+                           mark_params[..., None, :] + (0.5 * (lo + hi))[..., None] * dparams],
+                          axis=-2)
 
 
 def node_params():
