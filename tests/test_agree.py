@@ -10,6 +10,7 @@ from lipphys.observe.agree import (
     most_agreeing,
     ray_gaps,
     stretch_starts,
+    transfer_labels,
     unconfirmed_stretches,
 )
 
@@ -238,6 +239,112 @@ def test_the_views_choose_the_labelling_they_agree_on_over_the_best_fit_alone():
     assert pick == (1, 0)
     np.testing.assert_allclose(out, true)
     assert not moved.any() and not disagree.any()
+
+
+def mirror_along_epipolar(c1, c2, X, p, px):
+    """Mirror-view pixel ``px`` pixels from mark ``p``'s along its epipolar line there (the
+    direct ray's image): a dot the direct label's ray meets as well as the mark's own."""
+    m = c2.project(X[p][None])[0][0]
+    far = c2.project((c1.centre + 1.2 * (X[p] - c1.centre))[None])[0][0]
+    return m + px * (far - m) / np.linalg.norm(far - m)
+
+
+def epipolar_decoys(c1, c2, X, px=11.0):
+    """Each lip mark's decoy dots: in the mirror view, ``px`` along the mark's epipolar
+    line either way; in the direct view likewise (``along_epipolar``), (2, 32, 2)."""
+    return np.stack([
+        np.array([along_epipolar(c1, c2, X, p, s * px) for p in range(16) for s in (-1, 1)]),
+        np.array([mirror_along_epipolar(c1, c2, X, p, s * px) for p in range(16)
+                  for s in (-1, 1)])])
+
+
+@pytest.mark.parametrize("source", [0, 1])
+def test_labels_carried_to_the_other_view_take_each_marks_dot_of_those_on_its_ray(source, rng):
+    """Every lip mark's ray meets three of the other view's dots (its own and a decoy a dot
+    along either way on its epipolar line: the rays cannot tell them apart); carried over
+    from one view's right labels, the other view's labels are its true dots, from a start
+    with none or a few of them a dot along."""
+    c1, c2, _ = rig()
+    model, X = affine_layout()
+    cams, true = labelled(X)
+    other = 1 - source
+    cand = np.vstack([true[other], epipolar_decoys(c1, c2, X)[other]])
+    cand = cand[rng.permutation(len(cand))]
+    pair = [np.repeat(true[source][:16], len(cand), axis=0), np.tile(cand, (16, 1))]
+    gap = ray_gaps(cams, *pair[::1 if source == 0 else -1])[1].reshape(16, -1)
+    assert ((gap < 1e-6).sum(axis=1) == 3).all()
+    decoys = epipolar_decoys(c1, c2, X)[other]
+    for marks in ((), (3, 7), (2, 9, 12)):
+        start = true[other].copy()
+        start[list(marks)] = decoys[[2 * p for p in marks]]
+        out = transfer_labels(true[source], source, cand, cams, model, DIAMETER_PX / 2,
+                              [start])
+        np.testing.assert_allclose(out, true[other], atol=1e-9)
+
+
+def test_a_view_whose_every_labelling_slipped_is_labelled_from_the_other():
+    """Both of the mirror view's labellings put marks a dot along their epipolar lines
+    (marks 3 and 7 in one, 2, 9 and 12 in the other): the rays agree on every pair of the
+    views' own labellings, the triangulated marks lie off the layout. The mirror's labels
+    carried over from the direct view's are the true ones, and win."""
+    c1, c2, _ = rig()
+    model, X = affine_layout()
+    cams, true = labelled(X)
+    decoys = epipolar_decoys(c1, c2, X)
+    cand = [true[0], np.vstack([true[1], decoys[1]])]
+    slipped = []
+    for marks in ((3, 7), (2, 9, 12)):
+        lab = true[1].copy()
+        lab[list(marks)] = decoys[1][[2 * p + 1 for p in marks]]
+        slipped.append(lab)
+    tries = [[(0.03, true[0], DIAMETER_PX, cand[0])],
+             [(0.02, slipped[0], DIAMETER_PX, cand[1]),
+              (0.025, slipped[1], DIAMETER_PX, cand[1])]]
+    for lab in slipped:  # the views' own pairs agree, on the wrong dots
+        mended, moved, disagree = agree_labels(np.stack([true[0], lab]), cand, cams,
+                                               MAX_GAP_MM, DIAMETER_PX, RADIUS_PX, TAKEN_PX)
+        assert not disagree.any() and not moved.any()
+        assert layout_residual_mm(cams, mended, model) > 0.5
+    pick, out, moved, disagree = most_agreeing(tries, cams, model, MAX_GAP_MM, RADIUS_PX,
+                                               TAKEN_PX)
+    np.testing.assert_allclose(out, true, atol=1e-9)
+    assert pick == (0, 0) and not disagree.any()
+
+
+def test_labels_carried_over_from_a_wrong_labelling_are_not_kept_for_agreeing_everywhere(
+        monkeypatch):
+    """The mirror view's one labelling has marks 2, 9 and 12 a dot along their epipolar lines
+    and mark 5, whose dot it lacks (a faint dot), on a dark spot across its line; the
+    direct view has a dark spot on that spot's ray. Carried over from the mirror's, the
+    direct view's labels agree everywhere, on the wrong dots; carried over from the
+    direct view's, the mirror's are right but for mark 5, which disagrees. The second is
+    kept: the first's marks lie far off the layout. Weighed alike (no residual filter), the
+    first would win by its agreement."""
+    import lipphys.observe.agree as agree
+
+    c1, c2, _ = rig()
+    model, X = affine_layout()
+    X[5] += [0.0, 2.5, 0.0]  # the subject's mark 5 off the layout's affine image
+    cams, true = labelled(X)
+    slips = [2 * p + 1 for p in (2, 9, 12)]
+    decoys = epipolar_decoys(c1, c2, X)
+    wrong = true[1].copy()
+    wrong[[2, 9, 12]] = decoys[1][slips]
+    across = mirror_along_epipolar(c1, c2, X, 5, 1.0) - true[1][5]
+    wrong[5] = true[1][5] + 12.0 * np.array([-across[1], across[0]])
+    on_its_ray = c2.centre + c2.ray(wrong[5:6])[0] * np.linalg.norm(X[5] - c2.centre)
+    cand = [np.vstack([true[0], decoys[0][slips], c1.project(on_its_ray[None])[0]]),
+            np.vstack([np.delete(true[1], 5, axis=0), decoys[1][slips], wrong[5]])]
+    tries = [[(0.03, true[0], DIAMETER_PX, cand[0])], [(0.02, wrong, DIAMETER_PX, cand[1])]]
+    _, out, _, disagree = most_agreeing(tries, cams, model, MAX_GAP_MM, RADIUS_PX, TAKEN_PX)
+    np.testing.assert_allclose(out[0], true[0], atol=1e-9)
+    np.testing.assert_allclose(np.delete(out[1], 5, axis=0), np.delete(true[1], 5, axis=0),
+                               atol=1e-9)
+    assert np.flatnonzero(disagree).tolist() == [5]
+    monkeypatch.setattr(agree, "RESIDUAL_SLACK", np.inf)
+    monkeypatch.setattr(agree, "RESIDUAL_FLOOR_SPACINGS", np.inf)
+    _, out, _, disagree = most_agreeing(tries, cams, model, MAX_GAP_MM, RADIUS_PX, TAKEN_PX)
+    assert not disagree.any() and (np.linalg.norm(out - true, axis=2) > 1.0).sum() >= 4
 
 
 def test_of_two_labellings_of_the_same_dots_the_better_fit_is_kept(rng):

@@ -9,6 +9,9 @@ same mistake. The rig's epipolar lines run nearly along the image rows, so a dot
 the lip border below or above is caught by the rays' gap (``agree_labels``); one taken along
 the border only by where the triangulated mark then lies, off the layout in depth
 (``layout_residual_mm``, with which ``most_agreeing`` chooses among the views' labellings).
+Where every labelling of one view is wrong, the other's are carried over to it
+(``transfer_labels``): of the dots along each mark's epipolar line, the one the layout in
+depth puts there.
 """
 
 from __future__ import annotations
@@ -23,6 +26,12 @@ from lipphys.observe.triangulate import closest_point, pixel_rays
 #: Ways to mend one mark that are weighed (the cheapest): the marks that disagree are few,
 #: and the combinations of their ways are searched.
 MAX_WAYS = 8
+#: Labellings whose triangulated marks lie farther than this many times the nearest
+#: labelling's from the marker layout (``layout_residual_mm``) are not weighed.
+RESIDUAL_SLACK = 1.5
+#: ... or by more than this many of the marks' spacing (residuals of a few hundredths of a
+#: millimetre, of one labelling centred a little differently, are alike).
+RESIDUAL_FLOOR_SPACINGS = 0.1
 #: More marks than this disagreeing is no labelling slip: the views disagree wholesale (a
 #: calibration of another rig, a wrong split column).
 MAX_DISAGREE = 8
@@ -96,6 +105,13 @@ def _layout_fit(cameras, labels, model_marks):
     return float(np.sqrt(((design @ affine - xyz) ** 2).sum(axis=1).mean())), xyz
 
 
+def _spacing_mm(xyz):
+    """The marks' spacing: the median distance of a mark (xyz (M, 3)) to its nearest."""
+    gaps = np.linalg.norm(xyz[:, None] - xyz[None], axis=2)
+    np.fill_diagonal(gaps, np.inf)
+    return float(np.median(gaps.min(axis=1)))
+
+
 def check_layout_fit(cameras, labels, model_marks):
     """Refuse first-frame labels whose marks, triangulated, lie on average as far from the
     marker layout (``layout_residual_mm``) as from each other (the median distance of a mark
@@ -108,9 +124,7 @@ def check_layout_fit(cameras, labels, model_marks):
         Saying both distances.
     """
     residual, xyz = _layout_fit(cameras, labels, model_marks)
-    gaps = np.linalg.norm(xyz[:, None] - xyz[None], axis=2)
-    np.fill_diagonal(gaps, np.inf)
-    spacing = float(np.median(gaps.min(axis=1)))
+    spacing = _spacing_mm(xyz)
     if not residual < spacing:
         raise ValueError(f"the first frame's labels do not fit the marker layout: the marks "
                          f"triangulated from them lie {residual:.1f} mm (RMS) from the best "
@@ -124,13 +138,22 @@ def most_agreeing(tries, cameras, model_marks, max_gap_mm, radius_px, taken_px):
 
     Each view is labelled several ways (``lipphys.observe.layout.first_frame_tries``: top-hat
     sizes and kinds of candidate); alone, the best fit of the layout wins, but a
-    slipped label fits the layout nearly as well as the right one. Every pair of a direct
-    and a mirror labelling is mended (``agree_labels``; the nose farther off too, in the
-    view whose layout fit is the worse, where the marks then fit the layout no worse);
-    kept are the pairs whose views still disagree on the fewest marks, of these the
-    labelling whose triangulated marks lie nearest the marker layout
-    (``layout_residual_mm``), and of the pairs that label the same dots as it (every mark
-    within ``taken_px``) the one whose layout fits the views best.
+    slipped label fits the layout nearly as well as the right one. Weighed are every pair
+    of a direct and a mirror labelling, and every labelling with the other view's labels
+    transferred from it (``transfer_labels``: where each of the other view's labellings
+    has marks a dot along, as an obliquely seen mirror view's can, the pairs of the
+    views' own labellings all disagree or, mended, agree on the wrong dots). Each is
+    mended (``agree_labels``; the nose farther off too, in the view whose layout fit is
+    the worse, where the marks then fit the layout no worse). Where every pair of the
+    views' own labellings disagrees wholesale, nothing is carried over (the cameras are not
+    this rig's). Kept are those whose triangulated marks lie within ``RESIDUAL_SLACK``
+    times the nearest's distance of the marker layout (``layout_residual_mm``; or within a
+    tenth of the marks' spacing of it: a labelling transferred from a wrong one agrees
+    everywhere, on the wrong dots, but lies far off the layout), of these the ones whose
+    views still disagree on the fewest marks, of these the labelling whose marks lie
+    nearest the layout, and of those that label the same dots as it (every mark within
+    ``taken_px``) the pair of the views' own labellings whose layout fits the views best
+    (a transferred labelling has no fit of its own to weigh).
 
     Parameters
     ----------
@@ -145,7 +168,8 @@ def most_agreeing(tries, cameras, model_marks, max_gap_mm, radius_px, taken_px):
     Returns
     -------
     pick : (int, int)
-        The chosen direct and mirror labelling.
+        The chosen direct and mirror labelling (of a transferred pair: the source's, and
+        the other view's first, whose candidates it was labelled from).
     labels, moved, disagree
         As ``agree_labels`` returns them for that pair.
 
@@ -154,26 +178,55 @@ def most_agreeing(tries, cameras, model_marks, max_gap_mm, radius_px, taken_px):
     ValueError
         Where every pair disagrees wholesale (``agree_labels``).
     """
-    found, error = [], None
-    for i, j in itertools.product(range(len(tries[0])), range(len(tries[1]))):
-        a, b = tries[0][i], tries[1][j]
-        args = (np.stack([a[1], b[1]]), [a[3], b[3]], cameras, max_gap_mm,
-                (a[2] + b[2]) / 2, radius_px, taken_px)
+    def mend(pick, labels, misfit, worse):
+        """``agree_labels`` on a pair, or None where its views disagree wholesale."""
+        a, b = tries[0][pick[0]], tries[1][pick[1]]
+        args = (labels, [a[3], b[3]], cameras, max_gap_mm, (a[2] + b[2]) / 2, radius_px,
+                taken_px)
         try:
             mended = agree_labels(*args)
         except ValueError as err:
-            error = err
-            continue
+            errors.append(err)
+            return None
         # Where the nose still disagrees, its far mend is kept if the marks then fit the
         # layout no worse: two dots far apart can meet on the rays by chance.
         if mended[2][NOSE]:
-            far = agree_labels(*args, worse_view=int(b[0] > a[0]))
+            far = agree_labels(*args, worse_view=worse)
             if not far[2][NOSE] and (layout_residual_mm(cameras, far[0], model_marks)
                                      <= layout_residual_mm(cameras, mended[0], model_marks)):
                 mended = far
-        found.append(((i, j), a[0] + b[0], mended))
-    if not found:
-        raise error
+        return pick, misfit, mended
+
+    errors = []
+    found = [mend((i, j), np.stack([tries[0][i][1], tries[1][j][1]]),
+                  tries[0][i][0] + tries[1][j][0], int(tries[1][j][0] > tries[0][i][0]))
+             for i, j in itertools.product(range(len(tries[0])), range(len(tries[1])))]
+    found = [f for f in found if f is not None]
+    if not found:  # every pair disagrees wholesale: no labelling slip to carry over
+        raise errors[-1]
+    # Each labelling with the other view's labels carried over from it (from the other
+    # view's first labelling's candidates, within a dot's radius of the rays), weighed
+    # with no fit of the layout of its own.
+    for v, other in ((0, 1), (1, 0)):
+        for i, t in enumerate(tries[v]):
+            carried = transfer_labels(t[1], v, tries[other][0][3], cameras, model_marks,
+                                      (t[2] + tries[other][0][2]) / 4,
+                                      starts=[o[1] for o in tries[other]])
+            if carried is not None:
+                pick = (i, 0) if v == 0 else (0, i)
+                labels = np.stack([t[1], carried] if v == 0 else [carried, t[1]])
+                found.append(mend(pick, labels, np.inf, other))
+    found = [f for f in found if f is not None]
+    # Agreeing views can both be wrong (labels carried over from a wrong labelling agree
+    # everywhere, on the wrong dots): only the labellings whose marks lie near the layout,
+    # as near as the nearest's up to RESIDUAL_SLACK times or a tenth of the marks'
+    # spacing, are weighed.
+    fits = [_layout_fit(cameras, m[0], model_marks) for _, _, m in found]
+    residuals = [r for r, _ in fits]
+    k = int(np.argmin(residuals))
+    near = max(RESIDUAL_SLACK * residuals[k],
+               residuals[k] + RESIDUAL_FLOOR_SPACINGS * _spacing_mm(fits[k][1]))
+    found = [f for f, r in zip(found, residuals, strict=True) if r <= near]
     fewest = min(int(m[2].sum()) for _, _, m in found)
     found = [f for f in found if int(f[2][2].sum()) == fewest]
     nearest = min(found, key=lambda f: layout_residual_mm(cameras, f[2][0], model_marks))
@@ -473,3 +526,113 @@ def disagreeing_pairs(uv, measured, cameras, max_gap_mm):
     gap = ray_gaps(cameras, uv[:, :, 0].reshape(-1, 2), uv[:, :, 1].reshape(-1, 2))[0]
     with np.errstate(invalid="ignore"):
         return both & (gap.reshape(T, P) > max_gap_mm)
+
+
+#: Rounds of ``transfer_labels``' alternation (assignment, layout fit); it settles in a few.
+TRANSFER_ROUNDS = 10
+
+
+def transfer_labels(labels, source, candidates, cameras, model_marks, gap_px, starts=()):
+    """Label the other view's dots from one view's labels.
+
+    Each mark's dot in the other view is a candidate whose ray meets the mark's ray within
+    ``gap_px``; of the one-to-one choices, the one whose triangulated marks lie nearest an
+    affine image of the marker layout in 3D is taken (alternating the assignment nearest
+    the fitted marks and the affine fit to the assignment, from several starts). The rig's
+    epipolar lines run along the image rows, as each lip does: several dots lie on a mark's
+    epipolar line, and only the layout in depth says which is its. A view whose own layout
+    fit went wrong (a mirror view seen obliquely, every labelling of it a dot along) is
+    labelled right from the other view's right labels.
+
+    Parameters
+    ----------
+    labels : (P, 2) ndarray
+        The source view's labels, the lip marks first (``len(model_marks)``), the nose last.
+    source : int
+        0: ``labels`` are the direct view's (frame pixels); 1: the mirror's (flipped).
+    candidates : (K, 2) ndarray
+        The other view's candidate dots.
+    cameras : dict
+        ``cameras.json``.
+    model_marks : (M, 3) ndarray
+    gap_px : float
+        How far apart (direct-view pixels, ``ray_gaps``) a mark's rays may pass.
+    starts : sequence of (P, 2) ndarrays
+        The other view's own labellings: each starts the alternation (each mark on the
+        meeting candidate nearest its label), as does the assignment by the rays' gaps.
+        It needs a start with most marks on their dots: from the rays alone it can settle
+        where a whole lip's labels lie a dot along, consistently, which an affine map in
+        depth nearly absorbs.
+
+    Returns
+    -------
+    (P, 2) ndarray or None
+        The other view's labels; a lip mark that no candidate meets is put where its fitted
+        mark projects (off its ray: the views disagree on it, ``agree_labels``). None where
+        fewer than four lip marks meet a candidate (no affine fit).
+    """
+    from scipy.optimize import linear_sum_assignment
+
+    labels = np.asarray(labels, float)
+    cand = np.asarray(candidates, float).reshape(-1, 2)
+    P, K, n = len(labels), len(cand), len(model_marks)
+    pair = (np.repeat(labels, K, axis=0), np.tile(cand, (P, 1)))
+    if source == 1:
+        pair = pair[::-1]
+    xyz, _ = _meet(cameras, *pair)
+    xyz = xyz.reshape(P, K, 3)
+    gap = ray_gaps(cameras, *pair)[1].reshape(P, K)
+    meets = gap <= gap_px  # NaN gaps (parallel rays) never meet
+    if meets[:n].any(axis=1).sum() < 4:
+        return None
+    design = np.column_stack([np.asarray(model_marks, float), np.ones(n)])
+    # A pair that does not meet: dearer than any that does (squared mm, pixels), small
+    # enough that the assignment's sums of costs stay exact.
+    never = 1e12
+
+    def assign(cost):
+        """Each mark's candidate (one-to-one, meeting ones only), -1 for none, (P,)."""
+        cost = np.where(meets, cost, never)
+        rows, cols = linear_sum_assignment(cost)
+        chosen = np.full(P, -1)
+        ok = cost[rows, cols] < never
+        chosen[rows[ok]] = cols[ok]
+        return chosen
+
+    def settle(chosen):
+        """Alternate fit and assignment from ``chosen``: (residual mm, chosen, fitted)."""
+        fitted = None
+        for _ in range(TRANSFER_ROUNDS):
+            lips = np.flatnonzero(chosen[:n] >= 0)
+            if len(lips) < 4:
+                return np.inf, chosen, None
+            affine, *_ = np.linalg.lstsq(design[lips], xyz[lips, chosen[lips]], rcond=None)
+            fitted = design @ affine
+            cost = np.empty((P, K))
+            cost[:n] = ((xyz[:n] - fitted[:, None]) ** 2).sum(axis=2)
+            cost[n:] = gap[n:]  # the nose is no mark of the layout: its ray's nearest dot
+            again = assign(cost)
+            if np.array_equal(again, chosen):
+                break
+            chosen = again
+        lips = np.flatnonzero(chosen[:n] >= 0)
+        off = np.linalg.norm(xyz[lips, chosen[lips]] - fitted[lips], axis=1)
+        # A mark that meets no candidate counts as far off as the farthest that does.
+        off = np.concatenate([off, np.full(n - len(lips), off.max())])
+        return float(np.sqrt((off ** 2).mean())), chosen, fitted
+
+    inits = [assign(gap)] + [assign(np.linalg.norm(np.asarray(own, float)[:, None]
+                                                   - cand[None], axis=2)) for own in starts]
+    residual, chosen, fitted = min((settle(c) for c in inits), key=lambda r: r[0])
+    if not np.isfinite(residual):
+        return None
+    out = cand[np.maximum(chosen, 0)]
+    cam = cameras["mirror_flipped" if source == 0 else "direct"]
+    K_, R_, t_ = (np.asarray(cam[k], float) for k in ("K", "R", "t"))
+    for p in np.flatnonzero(chosen < 0):
+        if p < n:
+            x = K_ @ (R_ @ fitted[p] + t_)
+            out[p] = x[:2] / x[2]
+        else:
+            out[p] = cand[int(np.argmin(np.nan_to_num(gap[p], nan=np.inf)))]
+    return out

@@ -734,9 +734,10 @@ def first_frame_marks(views, split, cfg, model_marks, cameras=None, max_gap_mm=n
     keeps its best fit of the layout. With the rig's cameras the two views choose together
     (``most_agreeing``): marks whose two views disagree are relabelled from the first
     frame's dots (``agree_labels``: the rays through a mark's two dots must meet within
-    ``max_gap_mm``, as the triangulation requires), and the pair of labellings kept is the
-    one the views agree on best; labels that fit no layout of the marks are refused
-    (``check_layout_fit``).
+    ``max_gap_mm``, as the triangulation requires), a view's labels may also be carried
+    over to the other (``transfer_labels``), and the pair of labellings kept is the one
+    the views agree on best near the marker layout in 3D; labels that fit no layout of the
+    marks are refused (``check_layout_fit``).
 
     Parameters
     ----------
