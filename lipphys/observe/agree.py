@@ -571,8 +571,6 @@ def transfer_labels(labels, source, candidates, cameras, model_marks, gap_px, st
         mark projects (off its ray: the views disagree on it, ``agree_labels``). None where
         fewer than four lip marks meet a candidate (no affine fit).
     """
-    from scipy.optimize import linear_sum_assignment
-
     labels = np.asarray(labels, float)
     cand = np.asarray(candidates, float).reshape(-1, 2)
     P, K, n = len(labels), len(cand), len(model_marks)
@@ -586,44 +584,11 @@ def transfer_labels(labels, source, candidates, cameras, model_marks, gap_px, st
     if meets[:n].any(axis=1).sum() < 4:
         return None
     design = np.column_stack([np.asarray(model_marks, float), np.ones(n)])
-    # A pair that does not meet: dearer than any that does (squared mm, pixels), small
-    # enough that the assignment's sums of costs stay exact.
-    never = 1e12
-
-    def assign(cost):
-        """Each mark's candidate (one-to-one, meeting ones only), -1 for none, (P,)."""
-        cost = np.where(meets, cost, never)
-        rows, cols = linear_sum_assignment(cost)
-        chosen = np.full(P, -1)
-        ok = cost[rows, cols] < never
-        chosen[rows[ok]] = cols[ok]
-        return chosen
-
-    def settle(chosen):
-        """Alternate fit and assignment from ``chosen``: (residual mm, chosen, fitted)."""
-        fitted = None
-        for _ in range(TRANSFER_ROUNDS):
-            lips = np.flatnonzero(chosen[:n] >= 0)
-            if len(lips) < 4:
-                return np.inf, chosen, None
-            affine, *_ = np.linalg.lstsq(design[lips], xyz[lips, chosen[lips]], rcond=None)
-            fitted = design @ affine
-            cost = np.empty((P, K))
-            cost[:n] = ((xyz[:n] - fitted[:, None]) ** 2).sum(axis=2)
-            cost[n:] = gap[n:]  # the nose is no mark of the layout: its ray's nearest dot
-            again = assign(cost)
-            if np.array_equal(again, chosen):
-                break
-            chosen = again
-        lips = np.flatnonzero(chosen[:n] >= 0)
-        off = np.linalg.norm(xyz[lips, chosen[lips]] - fitted[lips], axis=1)
-        # A mark that meets no candidate counts as far off as the farthest that does.
-        off = np.concatenate([off, np.full(n - len(lips), off.max())])
-        return float(np.sqrt((off ** 2).mean())), chosen, fitted
-
-    inits = [assign(gap)] + [assign(np.linalg.norm(np.asarray(own, float)[:, None]
-                                                   - cand[None], axis=2)) for own in starts]
-    residual, chosen, fitted = min((settle(c) for c in inits), key=lambda r: r[0])
+    inits = [_assign_meeting(gap, meets)] + [
+        _assign_meeting(np.linalg.norm(np.asarray(own, float)[:, None] - cand[None], axis=2),
+                        meets) for own in starts]
+    residual, chosen, fitted = min((_settle(c, xyz, gap, meets, design) for c in inits),
+                                   key=lambda r: r[0])
     if not np.isfinite(residual):
         return None
     out = cand[np.maximum(chosen, 0)]
@@ -636,3 +601,55 @@ def transfer_labels(labels, source, candidates, cameras, model_marks, gap_px, st
         else:
             out[p] = cand[int(np.argmin(np.nan_to_num(gap[p], nan=np.inf)))]
     return out
+
+
+#: The cost of a mark and a candidate whose rays do not meet (``_assign_meeting``): dearer
+#: than any pair that does (squared mm, pixels), small enough that the assignment's sums of
+#: costs stay exact.
+NEVER = 1e12
+
+
+def _assign_meeting(cost, meets):
+    """Each mark's candidate by ``cost (P, K)``, one-to-one, of those it ``meets (P, K)``;
+    -1 for none, (P,) int."""
+    from scipy.optimize import linear_sum_assignment
+
+    cost = np.where(meets, cost, NEVER)
+    rows, cols = linear_sum_assignment(cost)
+    chosen = np.full(len(cost), -1)
+    ok = cost[rows, cols] < NEVER
+    chosen[rows[ok]] = cols[ok]
+    return chosen
+
+
+def _settle(chosen, xyz, gap, meets, design):
+    """``transfer_labels``' alternation from ``chosen (P,)``: the affine fit of the layout
+    (``design (M, 4)``) to the chosen candidates' triangulated marks (``xyz (P, K, 3)``),
+    and the assignment nearest the fitted marks (the nose, no mark of the layout: its
+    ray's nearest candidate, ``gap``), until they agree.
+
+    Returns
+    -------
+    residual : float
+        RMS distance (mm) of the chosen marks from the fit, a mark with no candidate
+        counted as far off as the farthest; infinite with fewer than four chosen.
+    chosen : (P,) int ndarray
+    fitted : (M, 3) ndarray or None
+    """
+    n = len(design)
+    fitted = None
+    for _ in range(TRANSFER_ROUNDS):
+        lips = np.flatnonzero(chosen[:n] >= 0)
+        if len(lips) < 4:
+            return np.inf, chosen, None
+        affine, *_ = np.linalg.lstsq(design[lips], xyz[lips, chosen[lips]], rcond=None)
+        fitted = design @ affine
+        cost = np.concatenate([((xyz[:n] - fitted[:, None]) ** 2).sum(axis=2), gap[n:]])
+        again = _assign_meeting(cost, meets)
+        if np.array_equal(again, chosen):
+            break
+        chosen = again
+    lips = np.flatnonzero(chosen[:n] >= 0)
+    off = np.linalg.norm(xyz[lips, chosen[lips]] - fitted[lips], axis=1)
+    off = np.concatenate([off, np.full(n - len(lips), off.max())])
+    return float(np.sqrt((off ** 2).mean())), chosen, fitted

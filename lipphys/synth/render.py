@@ -87,8 +87,6 @@ class TwoViewRenderer:
 
     def __init__(self, camera: Camera, mirror: Mirror, actors, cfg, supersample=1,
                  multi_samples=0, box_sizes=None):
-        import pyvista as pv
-
         self.camera, self.mirror, self.cfg = camera, mirror, cfg
         self.virtual = flipped_virtual_camera(camera, mirror)
         self.supersample = int(supersample)
@@ -117,37 +115,42 @@ class TwoViewRenderer:
                 raise ValueError(f"render boxes {box_sizes} are not two boxes that fit a "
                                  f"{W}x{H} image")
             self.default_boxes = None
-        self.plotters = []
         # Each mesh's actor in every window, by the mesh (``actors_of``).
         self._actors = {}
+        self.plotters = [self._window(w, h, actors, cfg, multi_samples) for w, h in self.sizes]
+
+    def _window(self, w, h, actors, cfg, multi_samples):
+        """One view's off-screen window of ``w`` x ``h`` image pixels (times the
+        supersampling), its meshes and lights: a ``pyvista.Plotter``."""
+        import pyvista as pv
+
         s = self.supersample
-        for (w, h) in self.sizes:
-            pl = pv.Plotter(off_screen=True, window_size=(s * w, s * h), lighting="none")
-            pl.set_background([c / 255 for c in WALL_RGB])
-            # Set, not left to pyvista's theme: its default (8, or $PYVISTA_MULTI_SAMPLES)
-            # would make the images depend on the environment.
-            pl.render_window.SetMultiSamples(int(multi_samples))
-            # The frame is read from the render buffer (``rendered_pixels``), never shown:
-            # VTK's buffer swap would resolve the samples again with a shader of its own
-            # (9 ms a view, a third of a footage window's render).
-            pl.render_window.SetSwapBuffers(False)
-            for poly_data, props, *pushed_back in actors:
-                if isinstance(props.get("texture"), np.ndarray):
-                    # One texture per window: a VTK texture shared by two windows' contexts
-                    # is uploaded again at every render. Nearest texels: about one per
-                    # pixel, and the four samples of each pixel average them (llvmpipe's
-                    # bilinear filtering costs six times as much per frame).
-                    props = dict(props, texture=pv.Texture(props["texture"]))
-                actor = pl.add_mesh(poly_data, **props)
-                self._actors.setdefault(id(poly_data), []).append(actor)
-                if pushed_back and pushed_back[0]:
-                    mapper = actor.GetMapper()
-                    mapper.SetResolveCoincidentTopologyToPolygonOffset()
-                    mapper.SetRelativeCoincidentTopologyPolygonOffsetParameters(2.0, 4.0)
-            for pos, intensity in cfg["lights"]:
-                pl.add_light(pv.Light(position=pos, focal_point=(0, 0, 0), intensity=intensity,
-                                      light_type="scene light"))
-            self.plotters.append(pl)
+        pl = pv.Plotter(off_screen=True, window_size=(s * w, s * h), lighting="none")
+        pl.set_background([c / 255 for c in WALL_RGB])
+        # Set, not left to pyvista's theme: its default (8, or $PYVISTA_MULTI_SAMPLES)
+        # would make the images depend on the environment.
+        pl.render_window.SetMultiSamples(int(multi_samples))
+        # The frame is read from the render buffer (``rendered_pixels``), never shown:
+        # VTK's buffer swap would resolve the samples again with a shader of its own
+        # (9 ms a view, a third of a footage window's render).
+        pl.render_window.SetSwapBuffers(False)
+        for poly_data, props, *pushed_back in actors:
+            if isinstance(props.get("texture"), np.ndarray):
+                # One texture per window: a VTK texture shared by two windows' contexts
+                # is uploaded again at every render. Nearest texels: about one per
+                # pixel, and the four samples of each pixel average them (llvmpipe's
+                # bilinear filtering costs six times as much per frame).
+                props = dict(props, texture=pv.Texture(props["texture"]))
+            actor = pl.add_mesh(poly_data, **props)
+            self._actors.setdefault(id(poly_data), []).append(actor)
+            if pushed_back and pushed_back[0]:
+                mapper = actor.GetMapper()
+                mapper.SetResolveCoincidentTopologyToPolygonOffset()
+                mapper.SetRelativeCoincidentTopologyPolygonOffsetParameters(2.0, 4.0)
+        for pos, intensity in cfg["lights"]:
+            pl.add_light(pv.Light(position=pos, focal_point=(0, 0, 0), intensity=intensity,
+                                  light_type="scene light"))
+        return pl
 
     def actors_of(self, poly_data):
         """The actors showing ``poly_data`` (one of the meshes given), one per window."""

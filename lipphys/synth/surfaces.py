@@ -404,8 +404,9 @@ class LipGeometry:
     def ink(self, lips, marks, radius):
         """Where the independent subject's ink dots lie on a frame's lips (``lips (V, 3)``,
         its grid vertices; or ``(T, V, 3)``, T frames' with their marks ``(T, 16, 3)``), as
-        vertices and weights of the lips' triangles, ([T,] 16, K, 3) each: a round dot of ``radius`` mm around each mark on the lips as they are
-        (``subject.decal_params``, ``DECAL_RINGS`` rings of ``DOT_SIDES``), centred where
+        vertices and weights of the lips' triangles, ([T,] 16, K, 3) each: a round dot of
+        ``radius`` mm around each mark on the lips as they are (``subject.decal_params``,
+        ``DECAL_RINGS`` rings of ``DOT_SIDES``), centred where
         the triangles pass nearest the mark (``subject.params_nearest``). It keeps its size:
         the surface's parameters, which carry the marks, stretch by up to 1.9 times within a
         dot's width as the lips move, which its articulation does not claim of the tissue."""
