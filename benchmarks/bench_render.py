@@ -32,7 +32,12 @@ from lipphys.core.rng import stage_rng
 from lipphys.model import mesh
 from lipphys.synth.film import film, film_calibration, render_frames
 from lipphys.synth.occlusion import filmed_performance
-from lipphys.synth.render import SpeakerScene, footage_boxes, render_calibration
+from lipphys.synth.render import (
+    SpeakerScene,
+    footage_boxes,
+    render_calibration,
+    rendered_pixels,
+)
 from lipphys.synth.scene import board_poses, build_rig
 from lipphys.synth.surfaces import LipGeometry, checkerboard
 
@@ -58,8 +63,9 @@ def _window(truth, m, cfg):
 def multisampling_cost(samples, resolutions=(10, 40, 90, 180), repeats=15):
     """What the rasterizer's multisampling costs as the triangles get smaller: one 500 x 500
     window (one rasterizer thread, as each render worker has), a lit plane covering about
-    two fifths of it cut into ever more triangles, the median time of a render with and
-    without ``samples`` multisamples. Returns {triangles: {"0": ms, str(samples): ms}}."""
+    two fifths of it cut into ever more triangles, the median time of a render and its
+    read-back (``rendered_pixels``, as the footage is read) with and without ``samples``
+    multisamples. Returns {triangles: {"0": ms, str(samples): ms}}."""
     import pyvista as pv
 
     os.environ["LP_NUM_THREADS"] = "1"
@@ -71,6 +77,7 @@ def multisampling_cost(samples, resolutions=(10, 40, 90, 180), repeats=15):
         for ms in (0, int(samples)):
             pl = pv.Plotter(off_screen=True, window_size=(500, 500), lighting="none")
             pl.render_window.SetMultiSamples(ms)
+            pl.render_window.SetSwapBuffers(False)  # as the footage's windows, read back
             pl.add_mesh(plane, color="red", smooth_shading=True, specular=0.25)
             pl.add_light(pv.Light(position=(0, 0, 5), light_type="scene light"))
             pl.camera_position = [(0, 0, 2.2), (0, 0, 0), (0, 1, 0)]
@@ -79,6 +86,7 @@ def multisampling_cost(samples, resolutions=(10, 40, 90, 180), repeats=15):
                 plane.points = plane.points  # moved, as every frame's meshes are
                 t0 = time.perf_counter()
                 pl.ren_win.Render()
+                rendered_pixels(pl.ren_win, 500, 500)
                 seconds.append(time.perf_counter() - t0)
             pl.close()
             row[str(ms)] = round(1000 * float(np.median(seconds[3:])), 2)
