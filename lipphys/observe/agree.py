@@ -650,6 +650,8 @@ def _settle(chosen, xyz, gap, meets, design):
             break
         chosen = again
     lips = np.flatnonzero(chosen[:n] >= 0)
+    if len(lips) < 4:
+        return np.inf, chosen, None
     off = np.linalg.norm(xyz[lips, chosen[lips]] - fitted[lips], axis=1)
     off = np.concatenate([off, np.full(n - len(lips), off.max())])
     return float(np.sqrt((off ** 2).mean())), chosen, fitted
