@@ -226,11 +226,11 @@ def most_agreeing(tries, cameras, model_marks, max_gap_mm, radius_px, taken_px):
     k = int(np.argmin(residuals))
     near = max(RESIDUAL_SLACK * residuals[k],
                residuals[k] + RESIDUAL_FLOOR_SPACINGS * _spacing_mm(fits[k][1]))
-    found = [f for f, r in zip(found, residuals, strict=True) if r <= near]
-    fewest = min(int(m[2].sum()) for _, _, m in found)
-    found = [f for f in found if int(f[2][2].sum()) == fewest]
-    nearest = min(found, key=lambda f: layout_residual_mm(cameras, f[2][0], model_marks))
-    same = [f for f in found
+    kept = [(f, r) for f, r in zip(found, residuals, strict=True) if r <= near]
+    fewest = min(int(f[2][2].sum()) for f, _ in kept)
+    kept = [(f, r) for f, r in kept if int(f[2][2].sum()) == fewest]
+    nearest = min(kept, key=lambda fr: fr[1])[0]
+    same = [f for f, _ in kept
             if (np.linalg.norm(f[2][0] - nearest[2][0], axis=2) < taken_px).all()]
     pick, _, mended = min(same, key=lambda f: f[1])
     return (pick, *mended)

@@ -344,16 +344,16 @@ def carry_along(before, after, point, min_spread=0.25, affine=True):
     point = np.asarray(point, float)
     mean_b, mean_a = before.mean(axis=0), after.mean(axis=0)
     if affine and len(before) >= 3:
-        sv = np.linalg.svd(before - mean_b, compute_uv=False)
+        _, sv, vt = np.linalg.svd(before - mean_b, full_matrices=False)
         if sv[1] > min_spread * sv[0]:
             A, *_ = np.linalg.lstsq(before - mean_b, after - mean_a, rcond=None)
             return mean_a + (point - mean_b) @ A
         if sv[0] > 0:
-            return line_carry(before, after, point)
+            return line_carry(before, after, point, along=vt[0])
     return point + mean_a - mean_b
 
 
-def line_carry(before, after, point):
+def line_carry(before, after, point, along=None):
     """``point`` carried by the stretch of the line its neighbours lie along, and their mean
     shift: a lip widens and narrows along its vermilion, and the marks along it tell nothing
     of a stretch across the line (a uniform scale would thicken the lip as it widens); the
@@ -369,6 +369,8 @@ def line_carry(before, after, point):
     before, after : (N, 2) ndarray
         At least two distinct positions.
     point : (2,) ndarray
+    along : (2,) ndarray, optional
+        ``d``, where the caller has it already (``carry_along``'s SVD).
 
     Returns
     -------
@@ -376,7 +378,8 @@ def line_carry(before, after, point):
     """
     mean_b, mean_a = before.mean(axis=0), after.mean(axis=0)
     centred = before - mean_b
-    along = np.linalg.svd(centred, full_matrices=False)[2][0]
+    if along is None:
+        along = np.linalg.svd(centred, full_matrices=False)[2][0]
     x = centred @ along
     stretch = (x @ ((after - mean_a) @ along)) / (x @ x)
     offset = np.asarray(point, float) - mean_b

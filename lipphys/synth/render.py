@@ -336,6 +336,11 @@ class SpeakerScene:
         self.dots.point_data["shade"] = np.tile(np.array(INK_RGB, np.uint8),
                                                 (self.dots.n_points, 1))
 
+    @property
+    def dot_radius_mm(self):
+        """The ink dots' radius (``render.dot_diameter_mm`` / 2)."""
+        return 0.5 * float(self.cfg["dot_diameter_mm"])
+
     def actors(self):
         spec = dict(smooth_shading=True, specular=0.25, specular_power=18, **MATERIAL)
 
@@ -398,7 +403,7 @@ class SpeakerScene:
         nose, nose_normals, _, nose_n = self._nose_shape
         centres = np.concatenate([marks, nose_head[None]])
         dot_n = np.concatenate([mark_normals, nose_n[None]])
-        r = 0.5 * float(self.cfg["dot_diameter_mm"])
+        r = self.dot_radius_mm
         ink_on_lips = None
         if not self.geometry.surface:
             self.dots.points = world(disc_points(centres, dot_n, r))
@@ -518,15 +523,15 @@ def posed_frames(scene, geometry, truth, frames):
     """Pose ``scene`` at each of ``frames`` in turn, yielding the frame's index once posed.
 
     The independent subject's ink is placed on the lips of all the frames at once
-    (``LipGeometry.ink`` over a frame axis: the same numbers, at a tenth of the per-frame
-    calls' cost, most of which was numpy's per-call overhead on 16 marks).
+    (``LipGeometry.ink`` over a frame axis: the same numbers; 5 ms a frame against 7 one
+    frame at a time, the rest being the decal's bisection itself).
     """
     frames = list(frames)
     ink = [None] * len(frames)
     if geometry.surface and frames:
         lips = np.stack([geometry.lips(f) for f in frames])
         marks = np.stack([geometry.marks(f, lips[k])[0] for k, f in enumerate(frames)])
-        idx, w = geometry.ink(lips, marks, 0.5 * float(scene.cfg["dot_diameter_mm"]))
+        idx, w = geometry.ink(lips, marks, scene.dot_radius_mm)
         ink = list(zip(idx, w, strict=True))
     for f, place in zip(frames, ink, strict=True):
         lips = geometry.lips(f)
