@@ -522,3 +522,62 @@ def test_a_multisampled_pixel_is_the_plain_mean_of_its_samples(config, setup):
     gamma = 255.0 * (0.5 * (1.0 + (wall / 255.0) ** 2.2)) ** (1 / 2.2)
     assert np.all(gamma - plain > 15)
     np.testing.assert_allclose(row[:, 3], np.broadcast_to(plain, row[:, 3].shape), atol=1.0)
+
+
+def test_a_mesh_fed_straight_to_its_mapper_renders_as_pyvistas_pipeline_does():
+    """``feed_mapper`` takes pyvista's algorithms out from between a mesh and its mapper: a
+    textured mesh coloured by a point array with normals of its own, and a mesh coloured by
+    a cell array, render the same pixels as through ``add_mesh``'s pipeline, before and
+    after the meshes move and recolour (what the footage does at every frame)."""
+    import pyvista as pv
+
+    rng = np.random.default_rng(5)
+    texture = rng.integers(60, 255, (16, 16, 3), dtype=np.uint8)
+
+    def meshes(shift):
+        sphere = pv.Sphere(radius=1.0, center=(shift, 0.0, 0.0), theta_resolution=24,
+                           phi_resolution=16)
+        sphere.active_texture_coordinates = np.c_[sphere.points[:, 0] - shift,
+                                                  sphere.points[:, 1]] * 0.5 + 0.5
+        sphere.point_data["shade"] = rng.integers(0, 255, (sphere.n_points, 3), dtype=np.uint8)
+        sphere.point_data.active_normals = surfaces.vertex_normals(
+            np.asarray(sphere.points), sphere.faces.reshape(-1, 4)[:, 1:], area_weighted=False)
+        plane = pv.Plane(center=(-shift, 0.0, -1.5), i_resolution=4, j_resolution=4)
+        plane.cell_data["rgb"] = rng.integers(0, 255, (plane.n_cells, 3), dtype=np.uint8)
+        return sphere, plane
+
+    def plotter(sphere, plane):
+        pl = pv.Plotter(off_screen=True, window_size=(160, 120), lighting="none")
+        pl.add_light(pv.Light(position=(2, 3, 5), focal_point=(0, 0, 0),
+                              light_type="scene light"))
+        actors = [pl.add_mesh(sphere, texture=pv.Texture(texture), scalars="shade", rgb=True,
+                              smooth_shading=True, specular=0.3),
+                  pl.add_mesh(plane, scalars="rgb", rgb=True)]
+        pl.camera_position = [(0, 0, 6), (0, 0, 0), (0, 1, 0)]
+        return pl, actors
+
+    def pixels(pl):
+        pl.render()
+        return pl.screenshot(return_img=True).copy()
+
+    sphere, plane = meshes(0.3)
+    pl, actors = plotter(sphere, plane)
+    try:
+        piped = pixels(pl)
+        render.feed_mapper(actors[0], sphere, "shade")
+        render.feed_mapper(actors[1], plane, "rgb")
+        np.testing.assert_array_equal(pixels(pl), piped)
+        moved_sphere, moved_plane = meshes(-0.4)
+        sphere.points, plane.points = moved_sphere.points, moved_plane.points
+        sphere.point_data["shade"] = moved_sphere.point_data["shade"]
+        sphere.point_data.active_normals = moved_sphere.point_data["Normals"]
+        plane.cell_data["rgb"] = moved_plane.cell_data["rgb"]
+        fed = pixels(pl)
+    finally:
+        pl.close()
+    fresh, _ = plotter(moved_sphere, moved_plane)
+    try:
+        np.testing.assert_array_equal(fed, pixels(fresh))
+    finally:
+        fresh.close()
+    assert np.abs(fed.astype(int) - piped).max() > 50  # the scene did move and recolour

@@ -142,6 +142,7 @@ class TwoViewRenderer:
                 # bilinear filtering costs six times as much per frame).
                 props = dict(props, texture=pv.Texture(props["texture"]))
             actor = pl.add_mesh(poly_data, **props)
+            feed_mapper(actor, poly_data, props.get("scalars"))
             self._actors.setdefault(id(poly_data), []).append(actor)
             if pushed_back and pushed_back[0]:
                 mapper = actor.GetMapper()
@@ -215,6 +216,24 @@ class TwoViewRenderer:
     def close(self):
         for pl in self.plotters:
             pl.close()
+
+
+def feed_mapper(actor, poly_data, scalars=None):
+    """Give ``actor``'s mapper the mesh itself as its input, its colours the array named
+    ``scalars`` (point or cell data), as ``pyvista.Plotter.add_mesh`` had them.
+
+    pyvista puts Python algorithms between a mesh and its mapper (shallow copies that set
+    the active scalars and pass the normals given through); they run again at every render
+    of a mesh that moved, 6 ms a view of the speaker's scene. The image is the same.
+    """
+    mapper = actor.GetMapper()
+    if scalars is not None:
+        if scalars in poly_data.point_data:
+            mapper.SetScalarModeToUsePointFieldData()
+        else:
+            mapper.SetScalarModeToUseCellFieldData()
+        mapper.SelectColorArray(scalars)
+    mapper.SetInputData(poly_data)
 
 
 def rendered_pixels(render_window, width, height):
