@@ -149,12 +149,14 @@ def test_a_stage_refuses_a_file_from_another_run(pipeline, tmp_path):
 
 def test_observation_chain_meets_its_targets(pipeline):
     """Issue 4's targets, scored by the diagnostics rule against ground truth."""
+    from lipphys.evaluate.study import OBSERVATION_TARGETS, diagnostics_row, target_value
+
     d = load_json(pipeline / "results/observe/diagnostics.json")
-    for view in ("direct", "mirror"):
-        assert d["tracking"][view]["rms_px"] <= 0.5, view
-        assert d["tracking"][view]["unflagged_over_2px"] == 0, view
-    assert abs(d["calibration"]["focal_error_percent"]) <= 1.0
-    assert d["triangulation"]["rms_error_mm"] <= 0.5
+    row = diagnostics_row(d)
+    for tid, _, columns, boundary in OBSERVATION_TARGETS:
+        assert target_value(row, columns) <= boundary, tid
+    assert {tid for tid, *_ in OBSERVATION_TARGETS} == {
+        "tracking_rms", "unflagged_over_2px", "focal", "triangulation"}
 
 
 def test_the_tracking_error_is_split_at_the_ink_the_views_show(pipeline, config):

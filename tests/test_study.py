@@ -12,7 +12,15 @@ from lipphys.core.study import (
     study_runs,
     validate_points,
 )
-from lipphys.evaluate.study import study_rows, write_rows
+from lipphys.evaluate.study import (
+    OBSERVATION_TARGETS,
+    diagnostics_row,
+    share_interval,
+    study_rows,
+    target_value,
+    targets_across_seeds,
+    write_rows,
+)
 
 
 def test_points_of_a_seed_study_and_a_sweep(config):
@@ -96,6 +104,46 @@ def _row(seed, xyz8=1e-3, yz=5e-4, xy=5e-3, var=0.995, full=None):
     for case, v in (("xyz8", xyz8), ("yz", yz), ("xy", xy)):
         row[f"{case}_modes"], row[f"{case}_full"] = v, full[case]
     return row
+
+
+def test_each_observation_target_is_counted_across_seeds_with_an_exact_interval():
+    """A target is met where the worse view's figure (the focal error by its size) is
+    within the boundary, the boundary itself included; the share of seeds meeting it gets
+    the exact binomial interval (all of n: lower end (2.5 %)^(1/n), analytically)."""
+    def row(seed, rms, unflagged, focal, tri):
+        return {"value": seed, "tracking_rms_direct_px": rms[0],
+                "tracking_rms_mirror_px": rms[1], "unflagged_over_2px_direct": unflagged[0],
+                "unflagged_over_2px_mirror": unflagged[1], "focal_error_percent": focal,
+                "triangulation_rms_mm": tri}
+
+    rows = [row("1", (0.2, 0.3), (0, 0), -0.1, 0.12), row("2", (0.3, 0.5), (0, 3), 0.2, 0.5),
+            row("3", (0.6, 0.2), (0, 0), -1.4, 0.7), row("4", (0.2, 0.2), (1, 0), 0.0, 0.2)]
+    got = targets_across_seeds(rows)
+    t = got["targets"]
+    assert got["seeds"] == ["1", "2", "3", "4"]
+    assert t["tracking_rms"]["per_seed"] == {"1": 0.3, "2": 0.5, "3": 0.6, "4": 0.2}
+    assert (t["tracking_rms"]["met"], t["tracking_rms"]["of"]) == (3, 4)
+    assert (t["tracking_rms"]["worst"], t["tracking_rms"]["worst_seed"]) == (0.6, "3")
+    assert t["unflagged_over_2px"]["met"] == 2 and t["unflagged_over_2px"]["worst"] == 3
+    assert t["focal"]["met"] == 3 and t["focal"]["worst"] == pytest.approx(1.4)
+    assert t["triangulation"]["met"] == 3 and t["triangulation"]["median"] == pytest.approx(0.35)
+    lo, hi = t["tracking_rms"]["share_interval"]
+    assert 0 < lo < 0.75 < hi < 1
+    all_met = targets_across_seeds(rows[:1] * 8)["targets"]["triangulation"]
+    assert all_met["share_interval"] == pytest.approx([0.025 ** (1 / 8), 1.0])
+    assert share_interval(0, 8) == pytest.approx((0.0, 1 - 0.025 ** (1 / 8)))
+
+
+def test_a_run_s_diagnostics_give_the_columns_of_its_study_row():
+    diag = {"tracking": {v: {"rms_px": 0.1 * k, "worst_px": 1.0 * k, "unflagged_over_2px": k}
+                         for k, v in enumerate(("direct", "mirror"), start=1)},
+            "tracking_vs_ink": {v: {"ink_offset_rms_px": 0.05, "vs_ink_rms_px": 0.2}
+                                for v in ("direct", "mirror")},
+            "calibration": {"focal_error_percent": 0.3},
+            "triangulation": {"rms_error_mm": 0.4, "triangulated_fraction": 0.9}}
+    row = diagnostics_row(diag)
+    assert row["unflagged_over_2px_mirror"] == 2 and row["triangulation_rms_mm"] == 0.4
+    assert target_value(row, OBSERVATION_TARGETS[0][2]) == pytest.approx(0.2)
 
 
 def test_claims_hold_fail_or_stay_undecided_by_the_interval():

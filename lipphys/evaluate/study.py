@@ -5,6 +5,9 @@ from __future__ import annotations
 
 import csv
 
+import numpy as np
+from scipy import stats
+
 from lipphys.evaluate.table1 import CASES
 
 #: Observation-chain figures reported per point: (column, path in diagnostics.json).
@@ -25,10 +28,79 @@ DIAGNOSTICS = (
 )
 
 
+#: The observation chain's targets (issue 4; the README's "Targets"): (id, statement,
+#: ``DIAGNOSTICS`` columns of which the worst is judged, boundary the worst may not exceed).
+#: The focal length's error is judged by its size.
+OBSERVATION_TARGETS = (
+    ("tracking_rms", "tracking RMS against the marks' projections, the worse view [px]",
+     ("tracking_rms_direct_px", "tracking_rms_mirror_px"), 0.5),
+    ("unflagged_over_2px", "points tracked as good but over 2 px off, the worse view",
+     ("unflagged_over_2px_direct", "unflagged_over_2px_mirror"), 0),
+    ("focal", "focal length's error, in size [%]", ("focal_error_percent",), 1.0),
+    ("triangulation", "triangulation RMS against the true marks [mm]",
+     ("triangulation_rms_mm",), 0.5),
+)
+#: Confidence of the interval on the share of seeds that meet a target.
+TARGET_LEVEL = 0.95
+
+
 def _get(d, path):
     for key in path:
         d = d[key]
     return d
+
+
+def diagnostics_row(diagnostics):
+    """The ``DIAGNOSTICS`` figures of one run's ``diagnostics.json``, as a study row has
+    them, {column: value}."""
+    return {column: _get(diagnostics, path) for column, path in DIAGNOSTICS}
+
+
+def target_value(row, columns):
+    """A target's judged figure in one row: the worst (largest in size) of its columns."""
+    return max(abs(float(row[c])) for c in columns)
+
+
+def share_interval(met, n, level=TARGET_LEVEL):
+    """Exact (Clopper-Pearson) interval of the share of seeds meeting a target, (lo, hi),
+    from ``met`` of ``n`` seeds: what a seed nobody has run yet may be expected to do."""
+    ci = stats.binomtest(int(met), int(n)).proportion_ci(level, method="exact")
+    return float(ci.low), float(ci.high)
+
+
+def targets_across_seeds(rows, level=TARGET_LEVEL):
+    """Each observation target (``OBSERVATION_TARGETS``) across a study's seeds.
+
+    Parameters
+    ----------
+    rows : list of dict
+        The seed points' rows (``study_rows``), ``value`` the seed.
+
+    Returns
+    -------
+    dict
+        ``seeds``, ``level`` and per target id: ``statement``, ``boundary``, ``per_seed``
+        {seed: judged figure}, ``met`` and ``of`` (seeds whose figure is within the
+        boundary), ``share_interval`` (``share_interval``), ``worst`` and ``worst_seed``,
+        ``median``.
+    """
+    seeds = [r["value"] for r in rows]
+    out = {"seeds": seeds, "level": level, "targets": {}}
+    for tid, statement, columns, boundary in OBSERVATION_TARGETS:
+        values = np.array([target_value(r, columns) for r in rows], float)
+        met = int((values <= boundary).sum())
+        worst = int(np.argmax(values)) if len(values) else None
+        out["targets"][tid] = {
+            "statement": statement, "boundary": boundary,
+            "per_seed": dict(zip(seeds, values.tolist(), strict=True)),
+            "met": met, "of": len(values),
+            "share_interval": list(share_interval(met, len(values), level)) if len(values)
+            else [0.0, 1.0],
+            "worst": None if worst is None else float(values[worst]),
+            "worst_seed": None if worst is None else seeds[worst],
+            "median": float(np.median(values)) if len(values) else None,
+        }
+    return out
 
 
 def study_rows(points, metrics, diagnostics):
@@ -62,8 +134,7 @@ def study_rows(points, metrics, diagnostics):
                 row[f"truth_{case}_{kind}"] = m["table1_vs_truth"][case][kind]
                 row[f"surface_{case}_{kind}"] = m["table1_surface_mm"][case][kind]
         row["deformation_surface_mm"] = m["deformation_surface_mm"]
-        for column, path in DIAGNOSTICS:
-            row[column] = _get(d, path)
+        row.update(diagnostics_row(d))
         rows.append(row)
     return rows
 

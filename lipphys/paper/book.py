@@ -146,6 +146,8 @@ DATA_SOURCES = {
     "metrics/beyond.json": ("beyond", "lipphys.evaluate.beyond", "run_ordinary"),
     "study/claims.json": ("study", "lipphys.evaluate.claims", "judge_claims"),
     "study/sweep.csv": ("study", "lipphys.evaluate.study", "study_rows"),
+    "study/observation_targets.json": ("study", "lipphys.evaluate.study",
+                                       "targets_across_seeds"),
     "figures_subject/subject.json": ("subject", "lipphys.paper.subject", "make_subject"),
 }
 #: The results files this kernel's page has read through ``load`` (one kernel per page).

@@ -98,6 +98,8 @@ rule book:
         # The claims across the seeds, when a seed study is configured (results chapter).
         claims=[f"{R}/study/claims.json"] if POINTS else [],
         sweep=[f"{R}/study/sweep.csv"] if POINTS else [],
+        # The observation targets across the seeds (observations chapter).
+        targets=[f"{R}/study/observation_targets.json"] if POINTS else [],
         # Offered for download (lipphys.paper.book.DOWNLOADS).
         downloads=[PATHS[k] for k in ("table1", "mesh_vtk", "sheet")],
         pages=BOOK_PAGES,

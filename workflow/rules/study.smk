@@ -10,6 +10,7 @@ rule study:
         table=report(f"{R}/study/sweep.csv", caption="../report/study.rst", category="Study"),
         by_seed=f"{R}/study/table1_by_seed.csv",
         claims=f"{R}/study/claims.json",
+        targets=f"{R}/study/observation_targets.json",
         figures=directory(f"{R}/study/figures"),
     log:
         f"{R}/logs/study.log",

@@ -4,7 +4,7 @@ from pathlib import Path
 
 from lipphys.core.io import load_json, save_json, setup_log
 from lipphys.evaluate.claims import judge_claims
-from lipphys.evaluate.study import study_rows, write_rows
+from lipphys.evaluate.study import study_rows, targets_across_seeds, write_rows
 from lipphys.paper.figures import fig_sweep
 
 smk = snakemake  # noqa: F821
@@ -17,6 +17,7 @@ seeds = [rows[i] for i in seed_ids]
 write_rows(smk.output.by_seed, seeds, list(rows[0]) if rows else None)
 save_json(smk.output.claims, judge_claims(seeds, per_frame=[metrics[i]["table1_per_frame"]
                                                             for i in seed_ids]))
+save_json(smk.output.targets, targets_across_seeds(seeds))
 out = Path(smk.output.figures)
 out.mkdir(parents=True, exist_ok=True)
 for key in sorted({r["key"] for r in rows}):
