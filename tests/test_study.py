@@ -76,7 +76,8 @@ def test_study_rows_carry_table1_and_the_observation_figures(tmp_path):
     mirror = {"rms_px": 0.7, "worst_px": 3.0, "unflagged_over_2px": 12}
     diag = {"tracking": {"direct": direct, "mirror": mirror},
             "calibration": {"focal_error_percent": -0.1},
-            "triangulation": {"rms_error_mm": 0.3, "triangulated_fraction": 0.9},
+            "triangulation": {"rms_error_mm": 0.3, "triangulated_fraction": 0.9,
+                              "rms_error_after_similarity_mm": 0.08},
             "tracking_vs_ink": {"direct": {"ink_offset_rms_px": 0.06, "vs_ink_rms_px": 0.38},
                                 "mirror": {"ink_offset_rms_px": 0.65, "vs_ink_rms_px": 0.41}}}
     rows = study_rows(["seed-1", "model.n_modes=5"], [metrics] * 2, [diag] * 2)
@@ -87,6 +88,7 @@ def test_study_rows_carry_table1_and_the_observation_figures(tmp_path):
     assert rows[0]["surface_xy_full"] == pytest.approx(1.8)
     assert rows[1]["deformation_surface_mm"] == 0.45
     assert rows[1]["triangulation_rms_mm"] == 0.3 and rows[1]["triangulated_fraction"] == 0.9
+    assert rows[1]["triangulation_after_similarity_mm"] == 0.08
     assert (rows[0]["unflagged_over_2px_direct"], rows[0]["unflagged_over_2px_mirror"]) == (0, 12)
     assert rows[0]["tracking_rms_mirror_px"] == 0.7
     assert (rows[1]["ink_offset_rms_direct_px"],
@@ -119,7 +121,8 @@ def test_each_observation_target_is_counted_across_seeds_with_an_exact_interval(
     rows = [row("1", (0.2, 0.3), (0, 0), -0.1, 0.12), row("2", (0.3, 0.5), (0, 3), 0.2, 0.5),
             row("3", (0.6, 0.2), (0, 0), -1.4, 0.7), row("4", (0.2, 0.2), (1, 0), 0.0, 0.2)]
     got = targets_across_seeds(rows)
-    t = got["targets"]
+    t = {target["id"]: target for target in got["targets"]}
+    assert [target["id"] for target in got["targets"]] == [tid for tid, *_ in OBSERVATION_TARGETS]
     assert got["seeds"] == ["1", "2", "3", "4"]
     assert t["tracking_rms"]["per_seed"] == {"1": 0.3, "2": 0.5, "3": 0.6, "4": 0.2}
     assert (t["tracking_rms"]["met"], t["tracking_rms"]["of"]) == (3, 4)
@@ -129,7 +132,7 @@ def test_each_observation_target_is_counted_across_seeds_with_an_exact_interval(
     assert t["triangulation"]["met"] == 3 and t["triangulation"]["median"] == pytest.approx(0.35)
     lo, hi = t["tracking_rms"]["share_interval"]
     assert 0 < lo < 0.75 < hi < 1
-    all_met = targets_across_seeds(rows[:1] * 8)["targets"]["triangulation"]
+    all_met = targets_across_seeds(rows[:1] * 8)["targets"][3]
     assert all_met["share_interval"] == pytest.approx([0.025 ** (1 / 8), 1.0])
     assert share_interval(0, 8) == pytest.approx((0.0, 1 - 0.025 ** (1 / 8)))
 
@@ -140,7 +143,8 @@ def test_a_run_s_diagnostics_give_the_columns_of_its_study_row():
             "tracking_vs_ink": {v: {"ink_offset_rms_px": 0.05, "vs_ink_rms_px": 0.2}
                                 for v in ("direct", "mirror")},
             "calibration": {"focal_error_percent": 0.3},
-            "triangulation": {"rms_error_mm": 0.4, "triangulated_fraction": 0.9}}
+            "triangulation": {"rms_error_mm": 0.4, "triangulated_fraction": 0.9,
+                              "rms_error_after_similarity_mm": 0.1}}
     row = diagnostics_row(diag)
     assert row["unflagged_over_2px_mirror"] == 2 and row["triangulation_rms_mm"] == 0.4
     assert target_value(row, OBSERVATION_TARGETS[0][2]) == pytest.approx(0.2)

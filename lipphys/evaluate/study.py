@@ -24,6 +24,7 @@ DIAGNOSTICS = (
     ("tracking_vs_ink_rms_mirror_px", ("tracking_vs_ink", "mirror", "vs_ink_rms_px")),
     ("focal_error_percent", ("calibration", "focal_error_percent")),
     ("triangulation_rms_mm", ("triangulation", "rms_error_mm")),
+    ("triangulation_after_similarity_mm", ("triangulation", "rms_error_after_similarity_mm")),
     ("triangulated_fraction", ("triangulation", "triangulated_fraction")),
 )
 
@@ -79,19 +80,19 @@ def targets_across_seeds(rows, level=TARGET_LEVEL):
     Returns
     -------
     dict
-        ``seeds``, ``level`` and per target id: ``statement``, ``boundary``, ``per_seed``
-        {seed: judged figure}, ``met`` and ``of`` (seeds whose figure is within the
-        boundary), ``share_interval`` (``share_interval``), ``worst`` and ``worst_seed``,
-        ``median``.
+        ``seeds``, ``level`` and ``targets``, one per target in ``OBSERVATION_TARGETS``
+        order: ``id``, ``statement``, ``boundary``, ``per_seed`` {seed: judged figure},
+        ``met`` and ``of`` (seeds whose figure is within the boundary),
+        ``share_interval`` (``share_interval``), ``worst`` and ``worst_seed``, ``median``.
     """
     seeds = [r["value"] for r in rows]
-    out = {"seeds": seeds, "level": level, "targets": {}}
+    out = {"seeds": seeds, "level": level, "targets": []}
     for tid, statement, columns, boundary in OBSERVATION_TARGETS:
         values = np.array([target_value(r, columns) for r in rows], float)
         met = int((values <= boundary).sum())
         worst = int(np.argmax(values)) if len(values) else None
-        out["targets"][tid] = {
-            "statement": statement, "boundary": boundary,
+        out["targets"].append({
+            "id": tid, "statement": statement, "boundary": boundary,
             "per_seed": dict(zip(seeds, values.tolist(), strict=True)),
             "met": met, "of": len(values),
             "share_interval": list(share_interval(met, len(values), level)) if len(values)
@@ -99,7 +100,7 @@ def targets_across_seeds(rows, level=TARGET_LEVEL):
             "worst": None if worst is None else float(values[worst]),
             "worst_seed": None if worst is None else seeds[worst],
             "median": float(np.median(values)) if len(values) else None,
-        }
+        })
     return out
 
 
