@@ -205,3 +205,28 @@ def test_command_line_runs_as_a_module_and_as_a_console_script(command, tmp_path
                           "--pattern", "9", "6", "--square", "25"], capture_output=True,
                          text=True, cwd=tmp_path)
     assert res.returncode == 2 and "cannot read" in res.stderr
+
+
+def test_the_rig_s_own_uncertainty_is_the_spread_of_its_estimates_over_noise():
+    """The standard errors ``calibrate_rig`` reports from its residuals alone (its Jacobian
+    and their spread) are the spread of its estimates over independent draws of the corner
+    noise: the same corners, the same rig, 40 noises of 0.05 px."""
+    rng = np.random.default_rng(11)
+    K, n, d, obj, _, direct, seen = _known_rig_views(rng, n_images=12)
+    estimates, reported = [], []
+    for _ in range(40):
+        noisy = [[(p + rng.normal(0.0, 0.05, p.shape)).astype(np.float32) for p in view]
+                 for view in (direct, seen)]
+        res = calib.calibrate_rig(*noisy, obj, (1280, 720))
+        estimates.append([0.5 * (res["K"][0, 0] + res["K"][1, 1]), res["K"][0, 2],
+                          res["K"][1, 2], res["baseline_mm"]])
+        u = res["uncertainty"]
+        reported.append([u["focal_se_px"], *np.sqrt(np.diag(u["principal_point_covariance_px2"])),
+                         u["baseline_se_mm"]])
+    spread = np.std(estimates, axis=0, ddof=1)
+    se = np.mean(reported, axis=0)
+    # 40 draws pin a standard deviation to about 11 % (one sigma): within a third.
+    np.testing.assert_allclose(spread, se, rtol=0.33)
+    # ... and the truth lies within the spread (no bias at this noise).
+    truth = [K[0, 0], K[0, 2], K[1, 2], 2 * abs(d)]
+    assert np.all(np.abs(np.mean(estimates, axis=0) - truth) < 3 * spread / np.sqrt(40) + 1e-6)

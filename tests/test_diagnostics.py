@@ -14,3 +14,32 @@ def test_similarity_aligned_error_removes_scale_and_pose(rng):
     assert out["similarity_scale"] == pytest.approx(1 / 1.004)
     noisy = _similarity_aligned_error(est + rng.normal(scale=0.1, size=est.shape), true)
     assert 0.05 < noisy["rms_error_after_similarity_mm"] < 0.2
+
+
+def test_calibration_errors_are_measured_in_the_calibration_s_own_standard_errors():
+    """A focal length 2 px long where the calibration says 0.5 px is +4 of its standard
+    errors; a principal point 0.6 px off along an axis whose variance is 0.09 px^2 is 2
+    (Mahalanobis: the covariance's other axis does not count); a baseline 0.3 mm short
+    against 0.15 mm is -2."""
+    from lipphys.core.geometry import Camera, Mirror, flipped_virtual_camera
+    from lipphys.evaluate.diagnostics import calibration_errors
+
+    K = np.array([[2000.0, 0, 639.5], [0, 2000.0, 359.5], [0, 0, 1]])
+    cam = Camera(K, np.eye(3), np.zeros(3), (1280, 720))
+    n = np.array([0.94, 0.0, -0.34]) / np.linalg.norm([0.94, 0.0, -0.34])
+    virt = flipped_virtual_camera(cam, Mirror(n, -160.0, np.zeros(3), np.ones(2)))
+    scene = {"camera": cam.to_dict(), "virtual_camera_flipped": virt.to_dict()}
+    baseline = float(np.linalg.norm(virt.centre - cam.centre))
+    K_est = K.copy()
+    K_est[0, 0] += 2.0
+    K_est[1, 1] += 2.0
+    K_est[0, 2] += 0.6
+    cameras = {"K": K_est, "baseline_mm": baseline - 0.3, "rms_direct": 0.05,
+               "rms_mirror": 0.05, "mirror_flipped": virt.to_dict(),
+               "uncertainty": {"focal_se_px": 0.5, "baseline_se_mm": 0.15,
+                               "principal_point_covariance_px2": [[0.09, 0.0], [0.0, 4.0]]}}
+    out = calibration_errors(cameras, scene)
+    assert out["focal_error_in_se"] == pytest.approx(4.0)
+    assert out["principal_point_error_in_se"] == pytest.approx(2.0)
+    assert out["baseline_error_in_se"] == pytest.approx(-2.0)
+    assert out["focal_error_percent"] == pytest.approx(0.1)

@@ -75,7 +75,8 @@ def test_study_rows_carry_table1_and_the_observation_figures(tmp_path):
     direct = {"rms_px": 0.4, "worst_px": 1.5, "unflagged_over_2px": 0}
     mirror = {"rms_px": 0.7, "worst_px": 3.0, "unflagged_over_2px": 12}
     diag = {"tracking": {"direct": direct, "mirror": mirror},
-            "calibration": {"focal_error_percent": -0.1},
+            "calibration": {"focal_error_percent": -0.1, "focal_error_in_se": -0.2,
+                            "principal_point_error_in_se": 1.5, "baseline_error_in_se": 0.4},
             "triangulation": {"rms_error_mm": 0.3, "triangulated_fraction": 0.9,
                               "rms_error_after_similarity_mm": 0.08},
             "tracking_vs_ink": {"direct": {"ink_offset_rms_px": 0.06, "vs_ink_rms_px": 0.38},
@@ -116,7 +117,8 @@ def test_each_observation_target_is_counted_across_seeds_with_an_exact_interval(
         return {"value": seed, "tracking_rms_direct_px": rms[0],
                 "tracking_rms_mirror_px": rms[1], "unflagged_over_2px_direct": unflagged[0],
                 "unflagged_over_2px_mirror": unflagged[1], "focal_error_percent": focal,
-                "triangulation_rms_mm": tri}
+                "triangulation_rms_mm": tri, "focal_error_in_se": 10 * focal,
+                "baseline_error_in_se": -1.0}
 
     rows = [row("1", (0.2, 0.3), (0, 0), -0.1, 0.12), row("2", (0.3, 0.5), (0, 3), 0.2, 0.5),
             row("3", (0.6, 0.2), (0, 0), -1.4, 0.7), row("4", (0.2, 0.2), (1, 0), 0.0, 0.2)]
@@ -135,6 +137,15 @@ def test_each_observation_target_is_counted_across_seeds_with_an_exact_interval(
     all_met = targets_across_seeds(rows[:1] * 8)["targets"][3]
     assert all_met["share_interval"] == pytest.approx([0.025 ** (1 / 8), 1.0])
     assert share_interval(0, 8) == pytest.approx((0.0, 1 - 0.025 ** (1 / 8)))
+    # The calibration's errors in its own standard errors: mean, t-interval, RMS.
+    focal = got["calibration_in_se"]["focal"]
+    z = np.array([-1.0, 2.0, -14.0, 0.0])
+    assert focal["per_seed"] == {"1": -1.0, "2": 2.0, "3": -14.0, "4": 0.0}
+    assert focal["mean"] == pytest.approx(-3.25)
+    half = 3.182446305284263 * z.std(ddof=1) / 2  # t(0.975, 3 dof), four seeds
+    assert focal["interval"] == pytest.approx([-3.25 - half, -3.25 + half])
+    assert focal["rms"] == pytest.approx(np.sqrt(np.mean(z ** 2)))
+    assert got["calibration_in_se"]["baseline"]["rms"] == pytest.approx(1.0)
 
 
 def test_a_run_s_diagnostics_give_the_columns_of_its_study_row():
@@ -142,7 +153,8 @@ def test_a_run_s_diagnostics_give_the_columns_of_its_study_row():
                          for k, v in enumerate(("direct", "mirror"), start=1)},
             "tracking_vs_ink": {v: {"ink_offset_rms_px": 0.05, "vs_ink_rms_px": 0.2}
                                 for v in ("direct", "mirror")},
-            "calibration": {"focal_error_percent": 0.3},
+            "calibration": {"focal_error_percent": 0.3, "focal_error_in_se": 0.6,
+                            "principal_point_error_in_se": 0.9, "baseline_error_in_se": -0.1},
             "triangulation": {"rms_error_mm": 0.4, "triangulated_fraction": 0.9,
                               "rms_error_after_similarity_mm": 0.1}}
     row = diagnostics_row(diag)

@@ -50,7 +50,10 @@ def tracking_errors(tracks, truth, scene, max_ok_px=2.0):
 
 def calibration_errors(cameras, scene):
     """Estimated cameras against the true ones (the estimate lives in the real camera's
-    frame, so relative quantities are compared)."""
+    frame, so relative quantities are compared), and each error in the calibration's own
+    standard errors (``cameras["uncertainty"]``, ``lipphys.observe.calib.rig_uncertainty``):
+    ``*_in_se``, signed for the focal length and the baseline, the Mahalanobis length for
+    the principal point (about 1 where the error is the image noise's doing alone)."""
     cam = Camera.from_dict(scene["camera"])
     virt = Camera.from_dict(scene["virtual_camera_flipped"])
     K = np.asarray(cameras["K"])
@@ -58,7 +61,16 @@ def calibration_errors(cameras, scene):
     R_rel_true = virt.R @ cam.R.T
     R_rel_est = np.asarray(cameras["mirror_flipped"]["R"])
     baseline_true = float(np.linalg.norm(virt.centre - cam.centre))
+    u = cameras["uncertainty"]
+    pp_error = K[:2, 2] - cam.K[:2, 2]
+    pp_cov = np.asarray(u["principal_point_covariance_px2"], float)
     return {
+        "focal_error_in_se": float((0.5 * (K[0, 0] + K[1, 1]) - f_true) / u["focal_se_px"]),
+        "principal_point_error_in_se": float(np.sqrt(pp_error @ np.linalg.solve(pp_cov,
+                                                                               pp_error))),
+        "baseline_error_in_se": float((cameras["baseline_mm"] - baseline_true)
+                                      / u["baseline_se_mm"]),
+        "focal_se_px": float(u["focal_se_px"]),
         "focal_error_percent": float(100 * (0.5 * (K[0, 0] + K[1, 1]) - f_true) / f_true),
         "principal_point_error_px": float(np.linalg.norm(K[:2, 2] - cam.K[:2, 2])),
         "baseline_true_mm": baseline_true,

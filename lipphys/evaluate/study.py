@@ -8,6 +8,7 @@ import csv
 import numpy as np
 from scipy import stats
 
+from lipphys.evaluate.claims import interval
 from lipphys.evaluate.table1 import CASES
 
 #: Observation-chain figures reported per point: (column, path in diagnostics.json).
@@ -23,6 +24,9 @@ DIAGNOSTICS = (
     ("tracking_vs_ink_rms_direct_px", ("tracking_vs_ink", "direct", "vs_ink_rms_px")),
     ("tracking_vs_ink_rms_mirror_px", ("tracking_vs_ink", "mirror", "vs_ink_rms_px")),
     ("focal_error_percent", ("calibration", "focal_error_percent")),
+    ("focal_error_in_se", ("calibration", "focal_error_in_se")),
+    ("principal_point_error_in_se", ("calibration", "principal_point_error_in_se")),
+    ("baseline_error_in_se", ("calibration", "baseline_error_in_se")),
     ("triangulation_rms_mm", ("triangulation", "rms_error_mm")),
     ("triangulation_after_similarity_mm", ("triangulation", "rms_error_after_similarity_mm")),
     ("triangulated_fraction", ("triangulation", "triangulated_fraction")),
@@ -69,6 +73,25 @@ def share_interval(met, n, level=TARGET_LEVEL):
     return float(ci.low), float(ci.high)
 
 
+#: The calibration's errors in its own standard errors, signed (``calibration_errors``).
+CALIBRATION_IN_SE = (("focal", "focal_error_in_se"), ("baseline", "baseline_error_in_se"))
+
+
+def calibration_in_se(rows, level=TARGET_LEVEL):
+    """Whether the calibration's own standard errors account for its errors across seeds:
+    per quantity of ``CALIBRATION_IN_SE``, every seed's error in standard errors, their mean
+    with its t-interval (``lipphys.evaluate.claims.interval``; 0 inside it: no bias the
+    study can see) and their RMS (about 1 where the image noise alone makes the error)."""
+    out = {}
+    for name, column in CALIBRATION_IN_SE:
+        z = np.array([float(r[column]) for r in rows])
+        mean, lo, hi = interval(z, level)
+        out[name] = {"per_seed": dict(zip([r["value"] for r in rows], z.tolist(), strict=True)),
+                     "mean": mean, "interval": [lo, hi],
+                     "rms": float(np.sqrt(np.mean(z ** 2)))}
+    return out
+
+
 def targets_across_seeds(rows, level=TARGET_LEVEL):
     """Each observation target (``OBSERVATION_TARGETS``) across a study's seeds.
 
@@ -83,10 +106,12 @@ def targets_across_seeds(rows, level=TARGET_LEVEL):
         ``seeds``, ``level`` and ``targets``, one per target in ``OBSERVATION_TARGETS``
         order: ``id``, ``statement``, ``boundary``, ``per_seed`` {seed: judged figure},
         ``met`` and ``of`` (seeds whose figure is within the boundary),
-        ``share_interval`` (``share_interval``), ``worst`` and ``worst_seed``, ``median``.
+        ``share_interval`` (``share_interval``), ``worst`` and ``worst_seed``, ``median``;
+        and ``calibration_in_se`` (``calibration_in_se``).
     """
     seeds = [r["value"] for r in rows]
-    out = {"seeds": seeds, "level": level, "targets": []}
+    out = {"seeds": seeds, "level": level, "targets": [],
+           "calibration_in_se": calibration_in_se(rows, level) if len(rows) else {}}
     for tid, statement, columns, boundary in OBSERVATION_TARGETS:
         values = np.array([target_value(r, columns) for r in rows], float)
         met = int((values <= boundary).sum())

@@ -184,6 +184,40 @@ def rig_jacobian(params, obj, obj_m, direct_pts, mirror_pts, n_dist):
     return jac
 
 
+def rig_covariance(params, obj, obj_m, direct_pts, mirror_pts, n_dist):
+    """The rig's uncertainty at a least-squares solution, from its own residuals alone.
+
+    The Gauss-Newton covariance ``s^2 (J^T J)^+`` (``s^2`` the residuals' variance per
+    degree of freedom), the pseudo-inverse dropping the one direction no residual sees (the
+    mirror normal's length, ``unpack_rig`` normalizes it). It assumes independent corner
+    errors of one spread: what the image noise alone makes of the estimate.
+
+    Parameters as ``rig_residuals``, ``params`` at the solution.
+
+    Returns
+    -------
+    (len(params), len(params)) ndarray
+    """
+    J = rig_jacobian(params, obj, obj_m, direct_pts, mirror_pts, n_dist)
+    r = rig_residuals(params, obj, obj_m, direct_pts, mirror_pts, n_dist)
+    _, S, Vt = np.linalg.svd(J, full_matrices=False)
+    seen = S > S[0] * 1e-9
+    s2 = float(r @ r) / max(len(r) - int(seen.sum()), 1)
+    return s2 * (Vt[seen].T / S[seen] ** 2) @ Vt[seen]
+
+
+def rig_uncertainty(cov, n_dist):
+    """Standard errors of what the rig's users need, from ``rig_covariance``: the mean focal
+    length ``focal_se_px``, the principal point's 2 x 2 covariance
+    ``principal_point_covariance_px2`` and the baseline ``baseline_se_mm`` (twice the
+    mirror's distance from the camera centre)."""
+    w = np.array([0.5, 0.5])
+    d = 7 + n_dist
+    return {"focal_se_px": float(np.sqrt(w @ cov[:2, :2] @ w)),
+            "principal_point_covariance_px2": cov[2:4, 2:4],
+            "baseline_se_mm": float(2.0 * np.sqrt(cov[d, d]))}
+
+
 def calibrate_rig(direct_pts, mirror_pts, obj, image_size, refine=True,
                   flags=cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST):
     """Calibrate one camera and a mirror from corners seen directly and in the mirror.
@@ -209,7 +243,8 @@ def calibrate_rig(direct_pts, mirror_pts, obj, image_size, refine=True,
     -------
     dict
         ``K``, ``dist`` (5,), ``mirror_normal``, ``mirror_d`` (camera coordinates),
-        ``rms_direct``, ``rms_mirror`` (px), ``rms_calibrate`` (OpenCV's), and the cameras.
+        ``rms_direct``, ``rms_mirror`` (px), ``rms_calibrate`` (OpenCV's), the cameras, and
+        the estimate's own uncertainty (``rig_uncertainty``) under ``uncertainty``.
     """
     n = len(direct_pts)
     if n < 3 or len(mirror_pts) != n:
@@ -254,6 +289,7 @@ def calibrate_rig(direct_pts, mirror_pts, obj, image_size, refine=True,
         "direct": {**real.to_dict(), "dist": dist.tolist()},
         "mirror_flipped": {**virtual.to_dict(), "dist": dist_flipped.tolist()},
         "baseline_mm": float(np.linalg.norm(virtual.centre - real.centre)),
+        "uncertainty": rig_uncertainty(rig_covariance(x0, *args), n_dist),
     }
 
 
