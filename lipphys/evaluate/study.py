@@ -33,9 +33,9 @@ DIAGNOSTICS = (
 )
 
 
-#: The observation chain's targets (issue 4; the README's "Targets"): (id, statement,
-#: ``DIAGNOSTICS`` columns of which the worst is judged, boundary the worst may not exceed).
-#: The focal length's error is judged by its size.
+#: The observation chain's targets (issue 4's, kept by issue 12 on every footage): (id,
+#: statement, ``DIAGNOSTICS`` columns of which the worst is judged, boundary the worst may
+#: not exceed). The focal length's error is judged by its size.
 OBSERVATION_TARGETS = (
     ("tracking_rms", "tracking RMS against the marks' projections, the worse view [px]",
      ("tracking_rms_direct_px", "tracking_rms_mirror_px"), 0.5),
