@@ -78,7 +78,9 @@ def test_study_rows_carry_table1_and_the_observation_figures(tmp_path):
             "calibration": {"focal_error_percent": -0.1, "focal_error_in_se": -0.2,
                             "principal_point_error_in_se": 1.5, "baseline_error_in_se": 0.4},
             "triangulation": {"rms_error_mm": 0.3, "triangulated_fraction": 0.9,
-                              "rms_error_after_similarity_mm": 0.08},
+                              "rms_error_after_similarity_mm": 0.08,
+                              "calibration_spread": {"observed_quantile": 0.6,
+                                                     "share_over_mm": {"0.5": 0.04}}},
             "tracking_vs_ink": {"direct": {"ink_offset_rms_px": 0.06, "vs_ink_rms_px": 0.38},
                                 "mirror": {"ink_offset_rms_px": 0.65, "vs_ink_rms_px": 0.41}}}
     rows = study_rows(["seed-1", "model.n_modes=5"], [metrics] * 2, [diag] * 2)
@@ -118,7 +120,8 @@ def test_each_observation_target_is_counted_across_seeds_with_an_exact_interval(
                 "tracking_rms_mirror_px": rms[1], "unflagged_over_2px_direct": unflagged[0],
                 "unflagged_over_2px_mirror": unflagged[1], "focal_error_percent": focal,
                 "triangulation_rms_mm": tri, "focal_error_in_se": 10 * focal,
-                "baseline_error_in_se": -1.0}
+                "baseline_error_in_se": -1.0, "triangulation_calibration_quantile": tri,
+                "triangulation_calibration_share_over": 0.1 * tri}
 
     rows = [row("1", (0.2, 0.3), (0, 0), -0.1, 0.12), row("2", (0.3, 0.5), (0, 3), 0.2, 0.5),
             row("3", (0.6, 0.2), (0, 0), -1.4, 0.7), row("4", (0.2, 0.2), (1, 0), 0.0, 0.2)]
@@ -146,6 +149,10 @@ def test_each_observation_target_is_counted_across_seeds_with_an_exact_interval(
     assert focal["interval"] == pytest.approx([-3.25 - half, -3.25 + half])
     assert focal["rms"] == pytest.approx(np.sqrt(np.mean(z ** 2)))
     assert got["calibration_in_se"]["baseline"]["rms"] == pytest.approx(1.0)
+    # What the seeds' calibrations predict of the triangulation target.
+    pred = got["triangulation_from_calibration"]
+    assert pred["quantile"]["3"] == 0.7 and pred["share_over"]["2"] == pytest.approx(0.05)
+    assert pred["mean_share_over"] == pytest.approx(0.1 * np.mean([0.12, 0.5, 0.7, 0.2]))
 
 
 def test_a_run_s_diagnostics_give_the_columns_of_its_study_row():
@@ -156,7 +163,9 @@ def test_a_run_s_diagnostics_give_the_columns_of_its_study_row():
             "calibration": {"focal_error_percent": 0.3, "focal_error_in_se": 0.6,
                             "principal_point_error_in_se": 0.9, "baseline_error_in_se": -0.1},
             "triangulation": {"rms_error_mm": 0.4, "triangulated_fraction": 0.9,
-                              "rms_error_after_similarity_mm": 0.1}}
+                              "rms_error_after_similarity_mm": 0.1,
+                              "calibration_spread": {"observed_quantile": 0.9,
+                                                     "share_over_mm": {"0.5": 0.06}}}}
     row = diagnostics_row(diag)
     assert row["unflagged_over_2px_mirror"] == 2 and row["triangulation_rms_mm"] == 0.4
     assert target_value(row, OBSERVATION_TARGETS[0][2]) == pytest.approx(0.2)

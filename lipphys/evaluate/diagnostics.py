@@ -6,6 +6,7 @@ import numpy as np
 
 from lipphys.core.geometry import Camera, similarity_fit
 from lipphys.core.marks import VIEWS
+from lipphys.evaluate.calib_spread import calibration_spread
 from lipphys.evaluate.ink import ink_errors
 from lipphys.evaluate.motion import speaker_motion
 from lipphys.evaluate.truth import (
@@ -14,6 +15,12 @@ from lipphys.evaluate.truth import (
     true_track_pixels,
 )
 from lipphys.observe.status import GOOD
+
+#: Seed of the draws of ``calibration_spread`` (the same draws for every run).
+SPREAD_SEED = 0
+#: The triangulation target (issue 4, ``lipphys.evaluate.study.OBSERVATION_TARGETS``): the
+#: share of the calibration's draws above it is reported.
+TRIANGULATION_TARGET_MM = 0.5
 
 
 def _angle_deg(R):
@@ -113,6 +120,11 @@ def observation_diagnostics(truth, scene, tracks, cameras, points, normalized, m
             "worst_error_mm": float(err3d[finite].max()),
             "triangulated_fraction": float(finite.mean()),
             "median_gap_mm": float(np.nanmedian(points["gap"])),
+            # What the calibration's own uncertainty alone would make of that RMS error.
+            "calibration_spread": calibration_spread(
+                tracks["uv"], cameras, finite, np.random.default_rng(SPREAD_SEED),
+                observed_rms=float(np.sqrt(np.mean(err3d[finite] ** 2))),
+                thresholds=(TRIANGULATION_TARGET_MM,)),
         },
         "normalization": {
             "model_fit_rms_mm": float(normalized["fit_rms"]),

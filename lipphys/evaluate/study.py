@@ -9,6 +9,7 @@ import numpy as np
 from scipy import stats
 
 from lipphys.evaluate.claims import interval
+from lipphys.evaluate.diagnostics import TRIANGULATION_TARGET_MM
 from lipphys.evaluate.table1 import CASES
 
 #: Observation-chain figures reported per point: (column, path in diagnostics.json).
@@ -29,6 +30,10 @@ DIAGNOSTICS = (
     ("baseline_error_in_se", ("calibration", "baseline_error_in_se")),
     ("triangulation_rms_mm", ("triangulation", "rms_error_mm")),
     ("triangulation_after_similarity_mm", ("triangulation", "rms_error_after_similarity_mm")),
+    ("triangulation_calibration_quantile", ("triangulation", "calibration_spread",
+                                            "observed_quantile")),
+    ("triangulation_calibration_share_over", ("triangulation", "calibration_spread",
+                                              "share_over_mm", f"{TRIANGULATION_TARGET_MM:g}")),
     ("triangulated_fraction", ("triangulation", "triangulated_fraction")),
 )
 
@@ -43,7 +48,7 @@ OBSERVATION_TARGETS = (
      ("unflagged_over_2px_direct", "unflagged_over_2px_mirror"), 0),
     ("focal", "focal length's error, in size [%]", ("focal_error_percent",), 1.0),
     ("triangulation", "triangulation RMS against the true marks [mm]",
-     ("triangulation_rms_mm",), 0.5),
+     ("triangulation_rms_mm",), TRIANGULATION_TARGET_MM),
 )
 #: Confidence of the interval on the share of seeds that meet a target.
 TARGET_LEVEL = 0.95
@@ -92,6 +97,21 @@ def calibration_in_se(rows, level=TARGET_LEVEL):
     return out
 
 
+def triangulation_from_calibration(rows):
+    """What each seed's calibration uncertainty predicts of its triangulation error
+    (``lipphys.evaluate.calib_spread``): per seed, where its error falls among its own
+    calibration's draws (``quantile``) and the share of draws over the target
+    (``share_over``); their mean, the share of seeds that the calibrations alone predict
+    over the target."""
+    seeds = [r["value"] for r in rows]
+    share = [float(r["triangulation_calibration_share_over"]) for r in rows]
+    return {"target_mm": TRIANGULATION_TARGET_MM,
+            "quantile": {s: float(r["triangulation_calibration_quantile"])
+                         for s, r in zip(seeds, rows, strict=True)},
+            "share_over": dict(zip(seeds, share, strict=True)),
+            "mean_share_over": float(np.mean(share))}
+
+
 def targets_across_seeds(rows, level=TARGET_LEVEL):
     """Each observation target (``OBSERVATION_TARGETS``) across a study's seeds.
 
@@ -107,11 +127,14 @@ def targets_across_seeds(rows, level=TARGET_LEVEL):
         order: ``id``, ``statement``, ``boundary``, ``per_seed`` {seed: judged figure},
         ``met`` and ``of`` (seeds whose figure is within the boundary),
         ``share_interval`` (``share_interval``), ``worst`` and ``worst_seed``, ``median``;
-        and ``calibration_in_se`` (``calibration_in_se``).
+        ``calibration_in_se`` (``calibration_in_se``) and ``triangulation_from_calibration``
+        (``triangulation_from_calibration``).
     """
     seeds = [r["value"] for r in rows]
     out = {"seeds": seeds, "level": level, "targets": [],
-           "calibration_in_se": calibration_in_se(rows, level) if len(rows) else {}}
+           "calibration_in_se": calibration_in_se(rows, level) if len(rows) else {},
+           "triangulation_from_calibration": triangulation_from_calibration(rows)
+           if len(rows) else {}}
     for tid, statement, columns, boundary in OBSERVATION_TARGETS:
         values = np.array([target_value(r, columns) for r in rows], float)
         met = int((values <= boundary).sum())

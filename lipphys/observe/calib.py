@@ -278,19 +278,30 @@ def calibrate_rig(direct_pts, mirror_pts, obj, image_size, refine=True,
     rms_d = float(np.sqrt((r[:, 0] ** 2).sum(-1).mean()))
     rms_m = float(np.sqrt((r[:, 1] ** 2).sum(-1).mean()))
     W = int(image_size[0])
-    real = Camera(K, np.eye(3), np.zeros(3), tuple(int(s) for s in image_size))
-    virtual = flipped_virtual_camera(real, Mirror(normal, d, np.zeros(3), np.ones(2)))
-    dist_flipped = dist.copy()
-    dist_flipped[3] = -dist[3]  # p2 changes sign under u -> W - 1 - u
+    cov = rig_covariance(x0, *args)
+    rig = 8 + n_dist  # the rig's own parameters, before the board poses
     return {
         "K": K, "dist": dist, "mirror_normal": normal, "mirror_d": d,
         "rms_direct": rms_d, "rms_mirror": rms_m, "rms_calibrate": float(rms),
         "n_images": n, "image_size": [W, int(image_size[1])],
-        "direct": {**real.to_dict(), "dist": dist.tolist()},
-        "mirror_flipped": {**virtual.to_dict(), "dist": dist_flipped.tolist()},
-        "baseline_mm": float(np.linalg.norm(virtual.centre - real.centre)),
-        "uncertainty": rig_uncertainty(rig_covariance(x0, *args), n_dist),
+        **rig_cameras(x0[:rig], n_dist, image_size),
+        "uncertainty": rig_uncertainty(cov, n_dist),
+        "rig": {"params": x0[:rig], "n_dist": n_dist, "covariance": cov[:rig, :rig]},
     }
+
+
+def rig_cameras(rig_params, n_dist, image_size):
+    """The cameras of a rig parameter vector (``pack_rig`` without the board poses), as
+    ``cameras.json`` has them: ``direct`` and ``mirror_flipped`` (K, dist, R, t, size) and
+    ``baseline_mm``."""
+    K, dist, normal, d, _ = unpack_rig(np.asarray(rig_params, float), n_dist)
+    real = Camera(K, np.eye(3), np.zeros(3), tuple(int(s) for s in image_size))
+    virtual = flipped_virtual_camera(real, Mirror(normal, float(d), np.zeros(3), np.ones(2)))
+    dist_flipped = dist.copy()
+    dist_flipped[3] = -dist[3]  # p2 changes sign under u -> W - 1 - u
+    return {"direct": {**real.to_dict(), "dist": dist.tolist()},
+            "mirror_flipped": {**virtual.to_dict(), "dist": dist_flipped.tolist()},
+            "baseline_mm": float(np.linalg.norm(virtual.centre - real.centre))}
 
 
 def detect_rig_corners(paths, pattern, split, window_px=5):
