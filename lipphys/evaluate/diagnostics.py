@@ -69,19 +69,20 @@ def calibration_errors(cameras, scene):
     R_rel_est = np.asarray(cameras["mirror_flipped"]["R"])
     baseline_true = float(np.linalg.norm(virt.centre - cam.centre))
     u = cameras["uncertainty"]
+    focal_error = 0.5 * (K[0, 0] + K[1, 1]) - f_true
     pp_error = K[:2, 2] - cam.K[:2, 2]
     pp_cov = np.asarray(u["principal_point_covariance_px2"], float)
+    baseline_error = float(cameras["baseline_mm"] - baseline_true)
     return {
-        "focal_error_in_se": float((0.5 * (K[0, 0] + K[1, 1]) - f_true) / u["focal_se_px"]),
+        "focal_error_in_se": float(focal_error / u["focal_se_px"]),
         "principal_point_error_in_se": float(np.sqrt(pp_error @ np.linalg.solve(pp_cov,
                                                                                pp_error))),
-        "baseline_error_in_se": float((cameras["baseline_mm"] - baseline_true)
-                                      / u["baseline_se_mm"]),
+        "baseline_error_in_se": baseline_error / float(u["baseline_se_mm"]),
         "focal_se_px": float(u["focal_se_px"]),
-        "focal_error_percent": float(100 * (0.5 * (K[0, 0] + K[1, 1]) - f_true) / f_true),
-        "principal_point_error_px": float(np.linalg.norm(K[:2, 2] - cam.K[:2, 2])),
+        "focal_error_percent": float(100 * focal_error / f_true),
+        "principal_point_error_px": float(np.linalg.norm(pp_error)),
         "baseline_true_mm": baseline_true,
-        "baseline_error_mm": float(cameras["baseline_mm"] - baseline_true),
+        "baseline_error_mm": baseline_error,
         "rotation_error_deg": _angle_deg(R_rel_est.T @ R_rel_true),
         "reprojection_rms_px": {"direct": cameras["rms_direct"],
                                 "mirror": cameras["rms_mirror"]},
