@@ -232,6 +232,23 @@ def test_a_mark_hidden_only_from_the_direct_view_still_shows_in_the_mirror(confi
     assert d < 0.5, f"frame {frame}: mark {mark} missing from the mirror view ({d:.1f} px)"
 
 
+@pytest.mark.parametrize("s", [1, 2, 3, 4])
+def test_pixel_means_are_the_mean_of_each_pixels_supersamples(s):
+    rng = np.random.default_rng(s)
+    samples = rng.integers(0, 256, (s * 7, s * 9, 3), dtype=np.uint8)
+    samples[:s, :s] = 255  # the largest sum the uint16 accumulator must hold
+    means = render.pixel_means(samples, s)
+    assert means.dtype == np.float32 and means.shape == (7, 9, 3)
+    expected = samples.astype(np.float32).reshape(7, s, 9, s, 3).mean(axis=(1, 3),
+                                                                       dtype=np.float32)
+    np.testing.assert_array_equal(means, expected)
+    assert means[0, 0, 0] == 255.0
+    # One sample moved by one grey level moves its pixel's mean by 1 / s^2, and only it.
+    samples[-1, -1, 2] ^= 1
+    changed = render.pixel_means(samples, s) != means
+    assert changed.sum() == 1 and changed[-1, -1, 2]
+
+
 def test_blurring_only_the_changed_boxes_equals_blurring_the_whole_frame():
     """``blur`` with regions (over the blurred background) gives the whole-frame blur
     exactly, including boxes at the image's edges and boxes that overlap."""
