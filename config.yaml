@@ -72,7 +72,7 @@ render:
   lip_texture_contrast: 0.10   # relative depth of the vermilion's grooves (lip prints)
   blur_sigma_px: 0.7
   noise_sigma: 2.0           # 8-bit levels
-  video_quality: 95          # Motion-JPEG quality 1..100
+  video_quality: 75          # each frame's JPEG quality, IJG scale 1..100 (libjpeg's default)
   calibration_supersample: 2 # samples per pixel per axis in the calibration images (a sensor
                              # integrates each pixel's area; 1 sample aliases the edges)
   calibration_multi_samples: 4  # and the rasterizer's anti-aliasing samples on their edges

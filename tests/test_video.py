@@ -86,3 +86,40 @@ def test_grey_frames_are_the_jpeg_luma_and_other_videos_are_converted(tmp_path, 
     np.testing.assert_array_equal(plain, np.stack([decoded[k] for k in range(4)]))
     expected = np.stack([cv2.cvtColor(f, cv2.COLOR_BGR2GRAY) for f in frames])
     assert np.abs(plain.astype(int) - expected).mean() < 4.0
+
+
+def test_the_footage_holds_each_frames_jpeg_bytes_at_the_configured_quality(tmp_path, rng):
+    """The quality reaches the encoder (OpenCV's FFmpeg writer ignored its quality
+    property: every quality gave the same bytes), each frame of the file is its JPEG image
+    as encoded, and the bytes do not depend on the encoder's threads."""
+    base = rng.normal(120, 30, (48, 64, 3))
+    frames = [np.clip(base + rng.normal(0, 3, base.shape), 0, 255).astype(np.uint8)
+              for _ in range(4)]
+    packets = {q: video.encode_frames(frames, q) for q in (40, 75, 95)}
+    assert [len(p) for p in packets.values()] == [4, 4, 4]
+    sizes = {q: sum(p.size for p in ps) for q, ps in packets.items()}
+    assert sizes[40] < sizes[75] < sizes[95]
+    grey = np.stack([cv2.cvtColor(f, cv2.COLOR_RGB2GRAY) for f in frames]).astype(float)
+    error = {q: np.abs(video.read_video(_written(tmp_path, frames, q)) - grey).mean()
+             for q in (40, 95)}
+    assert error[95] < error[40]
+    threaded = video.encode_frames(frames, 75, threads=3)
+    assert all(np.array_equal(a, b) for a, b in zip(packets[75], threaded, strict=True))
+    luma, n = video._read_jpeg_luma(_written(tmp_path, frames, 75), None)
+    assert n == 4
+    for k, data in enumerate(packets[75]):
+        np.testing.assert_array_equal(luma[k], cv2.imdecode(data, cv2.IMREAD_GRAYSCALE))
+
+
+def _written(tmp_path, frames, quality):
+    path = tmp_path / f"q{quality}.avi"
+    assert video.write_video(path, frames, 30, quality) == len(frames)
+    return path
+
+
+def test_frames_of_different_sizes_are_refused_before_encoding():
+    frames = [np.zeros((32, 32, 3), np.uint8), np.zeros((32, 48, 3), np.uint8)]
+    with pytest.raises(ValueError, match="one size"):
+        video.encode_frames(frames, 75)
+    with pytest.raises(ValueError, match="uint8"):
+        video.encode_frames([np.zeros((32, 32, 3), np.float32)], 75)

@@ -166,7 +166,7 @@ properties:
       lip_texture_contrast: {description: "relative depth of the vermilion's procedural grooves, about 1 mm apart (lip prints) [fraction, 0 = plain]", type: number, minimum: 0, maximum: 0.5}
       blur_sigma_px: {description: "Gaussian optical blur [px], 0 = off", type: number, minimum: 0, maximum: 10}
       noise_sigma: {description: "sensor noise [8-bit levels], 0 = off", type: number, minimum: 0, maximum: 50}
-      video_quality: {description: "Motion-JPEG quality [1..100]", type: integer, minimum: 1, maximum: 100}
+      video_quality: {description: "JPEG quality of each frame of the Motion-JPEG footage, on the IJG (libjpeg) scale [1..100, 100 = least loss]", type: integer, minimum: 1, maximum: 100}
       calibration_supersample: {description: "samples per pixel along each axis for the calibration images (pixel-area integration) [count, 1 = one sample]", type: integer, minimum: 1, maximum: 4}
       calibration_multi_samples: {description: "samples per pixel of the rasterizer's multisample anti-aliasing on the edges it draws in the calibration images, on top of the supersampling (Mesa's llvmpipe gives at most 4: 8 renders as 4) [count, 0 = none]", type: integer, enum: [0, 2, 4, 8]}
       footage_multi_samples: {description: "the same for the footage [count, 0 = none: one sample per pixel]", type: integer, enum: [0, 2, 4, 8]}

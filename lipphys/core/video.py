@@ -3,14 +3,90 @@ the reader, and the split of a two-view frame into its direct and flipped mirror
 
 from __future__ import annotations
 
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import cv2
 import numpy as np
 
 
-def write_video(path, frames, fps, quality):
-    """Write RGB frames as Motion-JPEG in AVI (lossy; OpenCV and ordinary players open it).
+def encode_frames(frames, quality, threads=1):
+    """Each RGB frame as the bytes of a baseline JPEG image (OpenCV's ``imencode``).
+
+    Parameters
+    ----------
+    frames : iterable of (H, W, 3) uint8 RGB
+        All of one size.
+    quality : int
+        JPEG quality 1..100.
+    threads : int
+        Frames encoded at once (OpenCV's encoder releases the GIL); the bytes do not depend
+        on it.
+
+    Returns
+    -------
+    list of (N,) uint8 ndarray
+
+    Raises
+    ------
+    ValueError
+        If the frames are not all (H, W, 3) uint8 of one size.
+    """
+    frames = list(frames)
+    shapes = {(f.shape, f.dtype) for f in frames}
+    if len(shapes) > 1 or any(len(shape) != 3 or shape[2] != 3 or dtype != np.uint8
+                              for shape, dtype in shapes):
+        raise ValueError(f"frames to encode must be (H, W, 3) uint8 of one size, got "
+                         f"{sorted(str(sh) + ' ' + str(dt) for sh, dt in shapes)}")
+    params = [cv2.IMWRITE_JPEG_QUALITY, int(quality)]
+
+    def encode(frame):
+        ok, data = cv2.imencode(".jpg", cv2.cvtColor(frame, cv2.COLOR_RGB2BGR), params)
+        if not ok:
+            raise OSError("OpenCV could not encode a frame as JPEG")
+        return data.reshape(-1)
+
+    if threads <= 1:
+        return [encode(f) for f in frames]
+    with ThreadPoolExecutor(int(threads)) as pool:
+        return list(pool.map(encode, frames))
+
+
+def write_packets(path, packets, size, fps):
+    """Write JPEG images (``encode_frames``) as the frames of a Motion-JPEG AVI, byte for
+    byte (FFmpeg's muxer through OpenCV, ``VIDEOWRITER_PROP_RAW_VIDEO``).
+
+    Parameters
+    ----------
+    path : str
+    packets : sequence of (N,) uint8 ndarray
+    size : (2,) tuple of int
+        (width, height) of the frames.
+    fps : float
+
+    Returns
+    -------
+    int
+        Frames written.
+    """
+    writer = cv2.VideoWriter(str(path), cv2.CAP_FFMPEG, cv2.VideoWriter_fourcc(*"MJPG"), fps,
+                             tuple(int(s) for s in size),
+                             [cv2.VIDEOWRITER_PROP_RAW_VIDEO, 1,
+                              cv2.VIDEOWRITER_PROP_KEY_INTERVAL, 1])
+    if not writer.isOpened():
+        raise OSError(f"{path}: OpenCV's FFmpeg backend cannot open a Motion-JPEG writer")
+    try:
+        for data in packets:
+            writer.write(np.asarray(data, np.uint8).reshape(1, -1))
+    finally:
+        writer.release()
+    return len(packets)
+
+
+def write_video(path, frames, fps, quality, threads=1):
+    """Write RGB frames as Motion-JPEG in AVI (lossy; OpenCV and ordinary players open it):
+    each frame a baseline JPEG image (``encode_frames``), written as it is
+    (``write_packets``).
 
     Parameters
     ----------
@@ -19,21 +95,20 @@ def write_video(path, frames, fps, quality):
     fps : float
     quality : int
         JPEG quality 1..100.
+    threads : int
+        Frames encoded at once.
+
+    Returns
+    -------
+    int
+        Frames written.
     """
-    writer = None
-    n = 0
-    for frame in frames:
-        if writer is None:
-            H, W = frame.shape[:2]
-            writer = cv2.VideoWriter(str(path), cv2.VideoWriter_fourcc(*"MJPG"), fps, (W, H))
-            if not writer.isOpened():
-                raise OSError(f"{path}: OpenCV cannot open a Motion-JPEG writer")
-            writer.set(cv2.VIDEOWRITER_PROP_QUALITY, int(quality))
-        writer.write(cv2.cvtColor(frame, cv2.COLOR_RGB2BGR))
-        n += 1
-    if writer is not None:
-        writer.release()
-    return n
+    frames = list(frames)
+    packets = encode_frames(frames, quality, threads)
+    if not packets:
+        return 0
+    H, W = frames[0].shape[:2]
+    return write_packets(path, packets, (W, H), fps)
 
 
 def read_video(path, n_frames=None, color=False, keep=None):

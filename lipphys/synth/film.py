@@ -138,7 +138,7 @@ def film(truth, marker_nodes, rig_cfg, cfg, calib_cfg, fps, seed, video, sheet, 
     frames = render_frames(truth, marker_nodes, rig_cfg, cfg, seed, workers)
     n = len(frames)
     log.info("rendered %d frames in %.1f s", n, time.perf_counter() - t0)
-    write_video(video, frames, fps, cfg["video_quality"])
+    write_video(video, frames, fps, cfg["video_quality"], threads=workers)
     picks = np.linspace(0, n - 1, SHEET_FRAMES).round().astype(int)
     cv2.imwrite(str(sheet), cv2.cvtColor(contact_sheet([(i, frames[i]) for i in picks]),
                                          cv2.COLOR_RGB2BGR))
