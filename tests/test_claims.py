@@ -43,10 +43,6 @@ def test_profile_beats_frontal(metrics):
     assert t["yz"]["modes"] < t["xy"]["modes"], t
 
 
-@pytest.mark.xfail(strict=True, reason="Table 1's ordering not met by the configured run: its "
-                   "eight points (xyz8) are not below frontal (xy) with the modes (metrics.json "
-                   "table1; within the seed the ratio's interval spans 1, and over the study's "
-                   "seeds the claim holds: study/claims.json xyz8_beats_xy_modes). Strict.")
 def test_eight_points_beat_frontal(metrics):
     t = metrics["table1"]
     assert t["xyz8"]["modes"] < t["xy"]["modes"], t
