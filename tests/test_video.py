@@ -60,16 +60,19 @@ def test_grey_frames_are_the_jpeg_luma_and_other_videos_are_converted(tmp_path, 
     """Grey frames of our Motion-JPEG footage come from each frame's compressed bytes (the
     JPEG's own luma); a video of another codec is decoded and converted. Both are the grey
     of the colour frames to within the codec's rounding."""
-    from lipphys.core.video import _read_decoded, _read_jpeg_luma, write_video
+    from lipphys.core.video import _read_decoded, decode_luma, jpeg_packets, write_video
 
     frames = [np.clip(rng.normal(120, 40, (48, 64, 3)), 0, 255).astype(np.uint8)
               for _ in range(4)]
     mjpg = tmp_path / "v.avi"
     write_video(mjpg, frames, 30, 95)
-    luma, n = _read_jpeg_luma(mjpg, None)
-    assert n == 4
+    packets = jpeg_packets(mjpg)
+    assert len(packets) == 4
     grey = video.read_video(mjpg)
-    np.testing.assert_array_equal(grey, np.stack([luma[k] for k in range(4)]))
+    np.testing.assert_array_equal(grey, np.stack([cv2.imdecode(p, cv2.IMREAD_GRAYSCALE)
+                                                  for p in packets]))
+    np.testing.assert_array_equal(decode_luma(packets, [3, 1]), grey[[3, 1]])
+    np.testing.assert_array_equal(video.read_video(mjpg, keep=[2, 0]), grey[[2, 0]])
     converted, _ = _read_decoded(mjpg, None, color=False)
     assert np.abs(grey.astype(int) - np.stack([converted[k] for k in range(4)])).mean() < 2.0
     # Not JPEG frames: an uncompressed AVI goes the decoding way.
@@ -80,7 +83,7 @@ def test_grey_frames_are_the_jpeg_luma_and_other_videos_are_converted(tmp_path, 
     for f in frames:
         writer.write(f)
     writer.release()
-    assert _read_jpeg_luma(raw, None) == (None, None)
+    assert jpeg_packets(raw) is None
     plain = video.read_video(raw)
     decoded, _ = _read_decoded(raw, None, color=False)
     np.testing.assert_array_equal(plain, np.stack([decoded[k] for k in range(4)]))
@@ -105,10 +108,10 @@ def test_the_footage_holds_each_frames_jpeg_bytes_at_the_configured_quality(tmp_
     assert error[95] < error[40]
     threaded = video.encode_frames(frames, 75, threads=3)
     assert all(np.array_equal(a, b) for a, b in zip(packets[75], threaded, strict=True))
-    luma, n = video._read_jpeg_luma(_written(tmp_path, frames, 75), None)
-    assert n == 4
-    for k, data in enumerate(packets[75]):
-        np.testing.assert_array_equal(luma[k], cv2.imdecode(data, cv2.IMREAD_GRAYSCALE))
+    written = video.jpeg_packets(_written(tmp_path, frames, 75))
+    assert len(written) == 4
+    for data, encoded in zip(written, packets[75], strict=True):
+        np.testing.assert_array_equal(data, encoded)
 
 
 def _written(tmp_path, frames, quality):
@@ -123,3 +126,12 @@ def test_frames_of_different_sizes_are_refused_before_encoding():
         video.encode_frames(frames, 75)
     with pytest.raises(ValueError, match="uint8"):
         video.encode_frames([np.zeros((32, 32, 3), np.float32)], 75)
+
+
+def test_a_frame_of_another_size_is_named_when_decoding():
+    small, large = (cv2.imencode(".jpg", np.zeros(shape, np.uint8))[1].reshape(-1)
+                    for shape in ((16, 16), (16, 24)))
+    with pytest.raises(ValueError, match="clip.avi: frame 1 is 24x16, frame 0 16x16"):
+        video.decode_luma([small, large], [0, 1], "clip.avi")
+    with pytest.raises(ValueError, match="frame 0 is not a readable JPEG"):
+        video.decode_luma([np.zeros(10, np.uint8)], [0], "clip.avi")

@@ -129,22 +129,26 @@ def read_video(path, n_frames=None, color=False, keep=None):
     if not path.is_file():
         raise ValueError(f"{path}: video file does not exist")
     wanted = None if keep is None else set(int(k) for k in keep)
-    frames = count = None
-    if not color:
-        frames, count = _read_jpeg_luma(path, wanted)
-    if frames is None:
+    packets = None if color else jpeg_packets(path)
+    if packets is not None:
+        count, have = len(packets), set(range(len(packets)))
+    else:
         frames, count = _read_decoded(path, wanted, color)
+        have = frames.keys()
     if count == 0:
         raise ValueError(f"{path}: no frames could be decoded")
     if n_frames is not None and count < n_frames:
         raise ValueError(f"{path}: has {count} frames, the config says {n_frames}")
     if keep is not None:
-        missing = sorted(wanted - frames.keys())
+        missing = sorted(wanted - have)
         if missing:
             raise ValueError(f"{path}: has no frames {missing[:5]} ({count} frames)")
-        return np.stack([frames[int(k)] for k in keep])
-    last = count if n_frames is None else n_frames
-    return np.stack([frames[k] for k in range(last)])
+        order = [int(k) for k in keep]
+    else:
+        order = range(count if n_frames is None else n_frames)
+    if packets is not None:
+        return decode_luma(packets, order, path)
+    return np.stack([frames[k] for k in order])
 
 
 def _open(path):
@@ -170,31 +174,53 @@ def _read_decoded(path, wanted, color):
     return frames, count
 
 
-def _read_jpeg_luma(path, wanted):
-    """The luma of a Motion-JPEG video's frames from their compressed bytes (OpenCV's raw
-    stream, ``CAP_PROP_FORMAT = -1``): ({index: image}, count), or (None, None) where the
-    stream is not JPEG frames (another codec, or a backend without raw reading)."""
+def jpeg_packets(path):
+    """The compressed bytes of each frame of a Motion-JPEG video (OpenCV's raw stream,
+    ``CAP_PROP_FORMAT = -1``), a list of (N,) uint8 arrays; None where the stream is not
+    JPEG frames (another codec, or a backend without raw reading)."""
     cap = _open(path)
     try:
         if not cap.set(cv2.CAP_PROP_FORMAT, -1):
-            return None, None
-        frames, count = {}, 0
+            return None
+        packets = []
         while True:
             ok, packet = cap.read()
             if not ok:
-                break
+                return packets
             data = np.asarray(packet).reshape(-1)
             if data.dtype != np.uint8 or data.size < 4 or data[0] != 0xFF or data[1] != 0xD8:
-                return None, None  # not the bytes of a JPEG image
-            if wanted is None or count in wanted:
-                grey = cv2.imdecode(data, cv2.IMREAD_GRAYSCALE)
-                if grey is None:
-                    raise ValueError(f"{path}: frame {count} is not a readable JPEG image")
-                frames[count] = grey
-            count += 1
-        return frames, count
+                return None  # not the bytes of a JPEG image
+            packets.append(data.copy())
     finally:
         cap.release()
+
+
+def decode_luma(packets, order, path=""):
+    """The luma of the JPEG images ``packets[k]`` for ``k`` in ``order``, (len(order), H, W)
+    uint8.
+
+    Each image is decoded straight into its slot of the output, which is allocated once:
+    stacking decoded frames would write a second clip's worth of fresh memory (0.4 s of page
+    faults for the 150 frames of the footage).
+
+    Raises
+    ------
+    ValueError
+        If an image cannot be decoded or is not the size of the first.
+    """
+    order = list(order)
+    out = None
+    for i, k in enumerate(order):
+        grey = cv2.imdecode(packets[k], cv2.IMREAD_GRAYSCALE)
+        if grey is None:
+            raise ValueError(f"{path}: frame {k} is not a readable JPEG image")
+        if out is None:
+            out = np.empty((len(order), *grey.shape), np.uint8)
+        if grey.shape != out.shape[1:]:
+            raise ValueError(f"{path}: frame {k} is {grey.shape[1]}x{grey.shape[0]}, "
+                             f"frame {order[0]} {out.shape[2]}x{out.shape[1]}")
+        out[i] = grey
+    return out if out is not None else np.empty((0, 0, 0), np.uint8)
 
 
 def split_views(frame, split, fill="mean"):
