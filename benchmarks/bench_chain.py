@@ -16,12 +16,13 @@ import argparse
 import json
 import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
 from pathlib import Path
 
-from bench_make import REPO, _run, copy_workflow
+from bench_make import REPO, copy_workflow
 
 TARGET_S = 25.0
 #: The configured experiment alone: no study points, no protrusion sweep.
@@ -48,8 +49,13 @@ def one_run(snakemake):
         root = Path(tmp)
         copy_workflow(root)
         t0 = time.perf_counter()
-        _run([snakemake, "--cores", "2", "--quiet", "--config", ALONE, "--",
-              "results/metrics/metrics.json"], root)
+        # The copy's own library, not the one the venv's editable install points at.
+        env = dict(os.environ, PYTHONPATH=str(root))
+        res = subprocess.run([snakemake, "--cores", "2", "--quiet", "--config", ALONE, "--",
+                              "results/metrics/metrics.json"], cwd=root, env=env,
+                             capture_output=True, text=True)
+        if res.returncode != 0:
+            raise SystemExit(f"the chain failed:\n{res.stdout[-3000:]}\n{res.stderr[-3000:]}")
         wall = time.perf_counter() - t0
         jobs = job_timeline(root / "results")
     return {"wall_s": round(wall, 2), "jobs": jobs,

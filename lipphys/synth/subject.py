@@ -15,8 +15,9 @@ the model's nodes to the true lips is defined once, by parametric coordinates
 
 from __future__ import annotations
 
+from functools import cache
+
 import numpy as np
-from scipy.interpolate import CubicSpline
 
 from lipphys.model import mesh
 from lipphys.synth.unfilmable import Unfilmable
@@ -29,8 +30,18 @@ N_THETA, N_TAU = 125, 33
 _TAU_K = np.array([0.0, 0.08, 0.25, 0.45, 0.62, 0.75, 0.88, 1.0])
 _R_K = np.array([1.0, 0.93, 0.72, 0.42, 0.17, 0.0, -0.08, -0.12])
 _Z_K = np.array([0.0, 0.30, 0.78, 1.0, 0.85, 0.55, 0.15, -0.25])
-_R_SPLINE = CubicSpline(_TAU_K, _R_K)
-_Z_SPLINE = CubicSpline(_TAU_K, _Z_K)
+
+
+@cache
+def _profile_splines():
+    """The across-lip profile's radial and depth splines through the control values (made
+    when a surface is first built: importing scipy.interpolate costs half a second of every
+    start of the workflow and of every job that never builds one)."""
+    from scipy.interpolate import CubicSpline
+
+    return CubicSpline(_TAU_K, _R_K), CubicSpline(_TAU_K, _Z_K)
+
+
 #: Where the model's rows sit across the true lip (outer border, front, inner front, the
 #: inside ridge, into the mouth): midway between the surface's own tau samples, so that no
 #: model node falls on a surface vertex.
@@ -100,10 +111,11 @@ def lip_surface(theta, tau, a):
     nx, ny = c / a["half_width"], s / max(a["opening"], 1e-6)
     norm = np.hypot(nx, ny)
     nx, ny = nx / norm, ny / norm
-    r = _R_SPLINE(tau) * h
+    r_spline, z_spline = _profile_splines()
+    r = r_spline(tau) * h
     depth = np.where(upper, a["upper_depth"], a["lower_depth"])
     depth = depth * (0.12 + 0.88 * np.abs(s) ** 1.5)
-    z = depth * _Z_SPLINE(tau) - 0.25 * a["upper_depth"] * c ** 2
+    z = depth * z_spline(tau) - 0.25 * a["upper_depth"] * c ** 2
     # The white roll along the border, and the upper lip's tubercle at its front.
     z = z + a["ridge_mm"] * np.exp(-((tau - 0.04) / 0.03) ** 2)
     z = z + np.where(upper, a["tubercle_mm"] * np.exp(-(x_line / 5.0) ** 2)
