@@ -200,8 +200,8 @@ def decode_luma(packets, order, path=""):
     uint8.
 
     Each image is decoded straight into its slot of the output, which is allocated once:
-    stacking decoded frames would write a second clip's worth of fresh memory (0.4 s of page
-    faults for the 150 frames of the footage).
+    stacking decoded frames would first hold them all and then write a second clip's worth
+    of fresh memory (the footage's 150 frames: 0.215 s against 0.14 s).
 
     Raises
     ------
