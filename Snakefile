@@ -2,10 +2,14 @@
 import glob
 import os
 
+from lipphys.core.blas import pin_blas_kernels
 from lipphys.core.config import complete_config, validate_config
 from lipphys.core.study import validate_points
 from lipphys.observe.preflight import CHECKS as OBSERVE_CHECKS
 from lipphys.synth.preflight import CHECKS as SYNTH_CHECKS
+
+# Every job's BLAS kernels named (lipphys.core.blas): the same bytes on any x86-64 node.
+pin_blas_kernels()
 
 configfile: "config.yaml"
 report: "workflow/report/workflow.rst"

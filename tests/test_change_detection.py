@@ -39,8 +39,10 @@ def _later(path, text=None):
     os.utime(path, (future, future))
 
 
+# lipphys/core/blas.py: no script imports it, but it names the BLAS kernels every job runs
+# with (the Snakefile's pin_blas_kernels), so it is part of every rule's code.
 @pytest.mark.parametrize("module", ["lipphys/model/fem.py", "lipphys/core/io.py",
-                                    "workflow/scripts/mesh.py"])
+                                    "workflow/scripts/mesh.py", "lipphys/core/blas.py"])
 def test_a_touch_reruns_nothing_and_a_content_change_reruns_the_rule(repo_copy, module):
     sf = repo_copy / "Snakefile"
     assert planned_rules(repo_copy, None, MESH, snakefile=sf) == set()

@@ -127,8 +127,14 @@ def corrections(wildcards):
 LIBRARY = os.path.join(workflow.basedir, "lipphys")
 
 
+#: The BLAS kernels every job runs with are named by this module (the Snakefile's
+#: pin_blas_kernels): part of every rule's code.
+BLAS_PIN = os.path.join(LIBRARY, "core", "blas.py")
+
+
 def code(script, *extra):
     """The rule's script and every library file it can run (a content change reruns the rule;
     a touch does not: Snakemake compares the checksums of inputs newer than the outputs)."""
     path = os.path.join(workflow.basedir, "workflow", "scripts", script)
-    return [path, *code_files([path, *extra], LIBRARY)]
+    files = code_files([path, *extra], LIBRARY)
+    return [path, *files, *([] if BLAS_PIN in files else [BLAS_PIN])]
